@@ -19,11 +19,9 @@ sweep figure (the command adds them).
 from __future__ import annotations
 
 import argparse
-import time
-from collections.abc import Callable
 from pathlib import Path
 
-import numpy as np
+from timing import median_seconds  # benchmarks/timing.py, beside this script
 
 from retarget_cli.commands.common import load_inputs
 from retarget_cli.commands.compare import build_problem
@@ -33,15 +31,6 @@ from retarget_cli.retargeter import TrainingSettings
 REPO = Path(__file__).resolve().parent.parent
 
 
-def median_seconds(fn: Callable[[], object], repeats: int) -> float:
-    fn()  # warm-up (imports, caches)
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return float(np.median(times))
-
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -49,7 +38,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
 
-    read = median_seconds(lambda: load_inputs(args.session, None, None), args.repeats)
+    read = median_seconds(lambda: load_inputs(args.session, None, None), args.repeats, warm_up=True)
     inputs = load_inputs(args.session, None, None)
     base = TrainingSettings.from_kernel_defaults(inputs.config.kernel)
     problem, used = build_problem(inputs, base)
@@ -57,10 +46,10 @@ def main() -> None:
     result = compare_session(problem, w, c)
     methods = len(result.metrics)
 
-    sweep = median_seconds(lambda: compare_session(problem, w, c), args.repeats)
-    old = median_seconds(lambda: compare_methods(problem, default_methods((w / 4, w, 4 * w), (c,), w)), args.repeats)
-    one = median_seconds(lambda: compare_methods(problem, [MethodSpec("fixed-curvature", curvature=c)]), args.repeats)
-    rivals = median_seconds(lambda: matched_rivals(problem, c), args.repeats)
+    sweep = median_seconds(lambda: compare_session(problem, w, c), args.repeats, warm_up=True)
+    old = median_seconds(lambda: compare_methods(problem, default_methods((w / 4, w, 4 * w), (c,), w)), args.repeats, warm_up=True)
+    one = median_seconds(lambda: compare_methods(problem, [MethodSpec("fixed-curvature", curvature=c)]), args.repeats, warm_up=True)
+    rivals = median_seconds(lambda: matched_rivals(problem, c), args.repeats, warm_up=True)
 
     print(f"session {args.session.name}: {problem.frames_x.shape[0]} frames, {used.size} examples; "
           f"sweep of {methods} methods ({len(result.grid.widths)} widths, {len(result.grid.curvatures)} curvatures, "

@@ -12,25 +12,16 @@ forward kinematics at or below 2 us per frame. Also checks that both give the sa
 from __future__ import annotations
 
 import argparse
-import time
-from collections.abc import Callable
 
 import numpy as np
 import yourdfpy
+from timing import median_seconds  # benchmarks/timing.py, beside this script
 
 from retarget_cli.config import load_robot_config
 from retarget_cli.robot import load_robot
 
 GOAL_US = 2.0
 
-
-def median_seconds(fn: Callable[[], object], repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return float(np.median(times))
 
 
 def main() -> None:

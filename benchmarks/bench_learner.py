@@ -17,24 +17,14 @@ from __future__ import annotations
 import argparse
 import math
 import time
-from collections.abc import Callable
 
 import numpy as np
+from timing import median_seconds  # benchmarks/timing.py, beside this script
 
 from retarget_cli.learner import FixedCurvature, OffsetLearner, curvature_report
 
 D_IN, D_OUT = 4, 7
 
-
-def median_seconds(fn: Callable[[], object], repeats: int, inner: int = 1) -> float:
-    """Median over ``repeats`` of the mean time of ``inner`` back-to-back calls."""
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        for _ in range(inner):
-            fn()
-        times.append((time.perf_counter() - t0) / inner)
-    return float(np.median(times))
 
 
 def learner_with(m: int, rng: np.random.Generator, per_joint: bool = False) -> OffsetLearner:

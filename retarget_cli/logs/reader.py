@@ -63,7 +63,6 @@ A median frame rate outside 1 Hz..1 kHz is a warning naming the likely unit mist
 from __future__ import annotations
 
 import os
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
