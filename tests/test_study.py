@@ -282,8 +282,10 @@ def test_analysis_is_consistent_with_the_trials(small_study) -> None:
 
 
 def _retarget(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    exe = Path(sys.executable).with_name("retarget")
-    return subprocess.run([str(exe), *args], cwd=cwd, capture_output=True, text=True, timeout=120)
+    # the module, not the console script: the script exists only where the package is installed
+    # (mutmut runs the suite on a copy with no install; tests/test_install.py checks the script)
+    return subprocess.run([sys.executable, "-m", "retarget_cli.cli", *args], cwd=cwd, capture_output=True,
+                          text=True, timeout=120)
 
 
 def _cli(monkeypatch, capsys, tmp_path: Path, *args: str) -> tuple[int, str, str]:

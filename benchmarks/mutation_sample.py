@@ -1,0 +1,195 @@
+"""Mutation testing of the modules that produce reported numbers (issue 14), by a seeded sample.
+
+mutmut 3 (configured in ``[tool.mutmut]`` of pyproject.toml) generates about 13,000 mutants for the
+nine modules; each surviving mutant costs the run of every test that covers its function, so the
+full set takes days on two cores. This script runs a seeded random sample of each module's mutants
+through mutmut and writes ``benchmarks/mutation_report.md`` from mutmut's own verdicts, joined with
+``benchmarks/mutation_survivors.yaml`` (why each surviving mutant is equivalent, or what is open).
+
+    python benchmarks/mutation_sample.py run [--per-module 40] [--seed 14] [--max-children 2]
+    python benchmarks/mutation_sample.py report [--per-module 40] [--seed 14]
+
+Both are run from the project root. ``run`` calls ``mutmut run`` (which generates the mutants in
+``mutants/`` first) with the sampled names; it can be stopped and started again: mutmut keeps its
+verdicts. ``report`` only reads them. The sample is a function of the seed and of the mutants'
+names, so it changes when the code does.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import random
+import subprocess
+import sys
+from collections import Counter
+from datetime import datetime, timezone
+from pathlib import Path
+
+ROOT = Path.cwd()
+MUTANTS = ROOT / "mutants"
+SURVIVORS = ROOT / "benchmarks" / "mutation_survivors.yaml"
+REPORT = ROOT / "benchmarks" / "mutation_report.md"
+
+# mutmut's exit codes (mutmut/stats.py): 1 and 3 kill; a timeout is an infinite loop caught, a kill too
+KILLED = {1, 3, 36, -24, 24, 152, 255}
+SURVIVED = {0}
+NO_TESTS = {5, 33}
+
+
+def module_meta() -> dict[str, dict]:
+    """mutmut's per-file verdicts, keyed by module (``retarget_cli.logs.reader``)."""
+    metas = {}
+    for path in sorted((MUTANTS / "retarget_cli").rglob("*.py.meta")):
+        module = ".".join(path.relative_to(MUTANTS).with_suffix("").with_suffix("").parts)
+        metas[module] = json.loads(path.read_text())
+    return metas
+
+
+def sample(metas: dict[str, dict], per_module: int, seed: int) -> dict[str, list[str]]:
+    """``per_module`` names from each module, drawn by one seeded generator in module order."""
+    rng = random.Random(seed)
+    chosen = {}
+    for module, meta in metas.items():
+        names = sorted(meta["exit_code_by_key"])
+        chosen[module] = sorted(rng.sample(names, min(per_module, len(names))))
+    return chosen
+
+
+def generate() -> None:
+    """Let mutmut write ``mutants/`` (it generates before it looks for the names it is given)."""
+    if not any((MUTANTS / "retarget_cli").rglob("*.py.meta")):
+        subprocess.run(["mutmut", "run", "--max-children", "2", "retarget_cli.no_such_module*"],
+                       env=mutmut_env(), check=False)
+
+
+def mutmut_env() -> dict[str, str]:
+    # tests that start `python -m retarget_cli` in a subprocess must import the mutated copy too
+    return {**os.environ, "PYTHONPATH": str(MUTANTS)}
+
+
+def installed_copy() -> str | None:
+    """Where an installed ``retarget_cli`` lives, if one is importable outside ``mutants/``.
+
+    An editable install maps ``retarget_cli.configs`` to the checkout's ``configs/``, so tests under
+    mutmut would read the checkout's data beside the mutated code, and one of them fails before any
+    mutant runs; mutmut must run where the package is not installed (only its dependencies).
+    """
+    found = subprocess.run([sys.executable, "-c", "import retarget_cli; print(retarget_cli.__file__)"],
+                           capture_output=True, text=True, cwd="/")
+    return found.stdout.strip() if found.returncode == 0 else None
+
+
+def run(per_module: int, seed: int, max_children: int) -> None:
+    installed = installed_copy()
+    if installed:
+        sys.exit(f"retarget_cli is installed ({installed}); run in a virtual environment with only its "
+                 "dependencies: pip install -e '.[test,mutation]' && pip uninstall -y retarget_cli")
+    generate()
+    chosen = sample(module_meta(), per_module, seed)
+    names = [name for names in chosen.values() for name in names]
+    print(f"running {len(names)} sampled mutants ({per_module} per module, seed {seed})", flush=True)
+    subprocess.run(["mutmut", "run", "--max-children", str(max_children), *names], env=mutmut_env(), check=False)
+
+
+def wilson(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    if n == 0:
+        return math.nan, math.nan
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return centre - half, centre + half
+
+
+def diff_of(name: str) -> str:
+    """The mutant's changed lines (mutmut show), '-' and '+' lines only, joined by ' / '."""
+    shown = subprocess.run(["mutmut", "show", name], capture_output=True, text=True, env=mutmut_env()).stdout
+    lines = [line for line in shown.splitlines()
+             if line[:1] in "+-" and not line.startswith(("+++", "---"))]
+    return " / ".join(" ".join(line.split()) for line in lines)
+
+
+def load_survivors() -> dict[str, dict]:
+    import yaml
+
+    if not SURVIVORS.exists():
+        return {}
+    return yaml.safe_load(SURVIVORS.read_text()) or {}
+
+
+def report(per_module: int, seed: int) -> None:
+    metas = module_meta()
+    chosen = sample(metas, per_module, seed)
+    notes = load_survivors()
+    rows, listed = [], []
+    for module, names in chosen.items():
+        codes = metas[module]["exit_code_by_key"]
+        counts = Counter()
+        for name in names:
+            code = codes.get(name)
+            kind = ("killed" if code in KILLED else "survived" if code in SURVIVED
+                    else "no tests" if code in NO_TESTS else "not checked" if code is None else "other")
+            if kind in ("survived", "no tests"):
+                note = notes.get(name, {})
+                verdict = note.get("kind", "open")
+                counts[verdict] += 1
+                listed.append((name, kind, verdict, note.get("why", "not yet read"), diff_of(name)))
+            else:
+                counts[kind] += 1
+        rows.append((module, len(codes), len(names), counts))
+    write_report(rows, listed, per_module, seed)
+
+
+def write_report(rows: list, listed: list, per_module: int, seed: int) -> None:
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    lines = [
+        "# Mutation testing report (issue 14)",
+        "",
+        f"Written by `python benchmarks/mutation_sample.py report` on {datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC "
+        f"at commit `{commit}`, from mutmut's verdicts for a seeded sample of {per_module} mutants per module "
+        f"(seed {seed}).",
+        "",
+        "How it was run, on the idle 2-core machine: `pip install -e '.[test,mutation]'`, then",
+        "`python benchmarks/mutation_sample.py run` (mutmut 3 with the `[tool.mutmut]` settings of",
+        "pyproject.toml over the whole `tests/` folder; `PYTHONPATH=mutants` so that tests which start",
+        "`python -m retarget_cli` in a subprocess run the mutant too), then `... report`. A timeout counts",
+        "as killed (the mutant looped); *equivalent* survivors are mutants no test can tell from the",
+        "original, each with the reason in `benchmarks/mutation_survivors.yaml`; *open* ones are real gaps.",
+        "",
+        "| module | mutants | sampled | checked | killed | survived: equivalent | survived: open | killed of checked (95 % CI) | killed of non-equivalent |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for module, total, sampled, c in rows:
+        checked = c["killed"] + c["equivalent"] + c["open"]
+        low, high = wilson(c["killed"], checked)
+        rate = f"{c['killed'] / checked:.0%} ({low:.0%}-{high:.0%})" if checked else "-"
+        useful = checked - c["equivalent"]
+        rate_useful = f"{c['killed'] / useful:.0%}" if useful else "-"
+        lines.append(f"| `{module}` | {total} | {sampled} | {checked} | {c['killed']} | {c['equivalent']} | "
+                     f"{c['open']} | {rate} | {rate_useful} |")
+    lines += ["", "## Surviving mutants", ""]
+    for name, kind, verdict, why, diff in listed:
+        lines.append(f"- `{name}` ({kind}; **{verdict}**): `{diff}` - {why}")
+    REPORT.write_text("\n".join(lines) + "\n")
+    print(f"wrote {REPORT}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("action", choices=["run", "report"])
+    parser.add_argument("--per-module", type=int, default=40)
+    parser.add_argument("--seed", type=int, default=14)
+    parser.add_argument("--max-children", type=int, default=2)
+    args = parser.parse_args()
+    if not (ROOT / "pyproject.toml").exists():
+        sys.exit("run from the project root")
+    if args.action == "run":
+        run(args.per_module, args.seed, args.max_children)
+    else:
+        report(args.per_module, args.seed)
+
+
+if __name__ == "__main__":
+    main()
