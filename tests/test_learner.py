@@ -523,3 +523,10 @@ def test_curvature_of_the_sample_models_is_what_the_plain_search_found(sample_mo
     assert len(sample_models) == 3
     for learner in sample_models:
         _assert_same_curvature(learner)
+
+
+@pytest.mark.parametrize("spelling, expected", [("per-joint", True), ("vector", False), (True, True), (False, False)])
+def test_make_policy_reads_the_config_spellings_of_per_joint(spelling, expected) -> None:
+    """configs write kernel.per_joint as ``vector`` or ``per-joint`` (CONVENTIONS: per-joint widths)."""
+    policy = make_policy("fixed-curvature", curvature=2.0, per_joint=spelling)
+    assert isinstance(policy, FixedCurvature) and policy.per_joint is expected

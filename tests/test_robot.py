@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -454,3 +455,15 @@ def test_general_urdf_axes_prismatic_fixed_and_held_joints_match_yourdfpy(tmp_pa
     rotations = Rotation.from_quat(quaternions.reshape(-1, 4)).as_matrix().reshape(poses.shape[:2] + (3, 3))
     np.testing.assert_allclose(rotations, poses[..., :3, :3], atol=1e-12)
     np.testing.assert_allclose(translations, poses[..., :3, 3], atol=1e-12)
+
+
+def test_a_held_continuous_joint_without_a_limit_element_is_held_at_zero(tmp_path):
+    """URDF: a continuous joint needs no <limit>; one the config does not drive is held at 0, unlimited."""
+    held = ('<joint name="passive" type="continuous"><parent link="l3"/><child link="l4"/>\n'
+            '    <origin xyz="0 0 0.1" rpy="0 0.3 0"/><axis xyz="1 0 0"/></joint>')
+    text = re.sub(r'<joint name="passive".*?</joint>', held, SYNTHETIC_URDF, flags=re.S)
+    assert "<limit" not in text.split('name="passive"')[1].split("</joint>")[0]
+    config_path = _synthetic_config(tmp_path)
+    (tmp_path / "odd.urdf").write_text(text)
+    robot = load_robot(load_robot_config(config_path))
+    assert robot.notes == ("joint passive is not in arm_joints: held at 0",)
