@@ -21,7 +21,10 @@ code path whether the client is a LocalCluster the command started or a cluster 
   kind, width, curvature), so the same corpus and grid give the same bytes.
 
 Failures are rows: a session that cannot be read, or trained, gives a row whose ``error`` column
-holds the one-line message (the sweep goes on); a worker lost mid-task is rescheduled by Dask
+holds the one-line message (the sweep goes on); with ``strict`` (``--strict``) so does a damaged
+log (CRC failures, lost chunks: the message ``--strict`` gives elsewhere), instead of being
+evaluated. The cache entry records the log's damage (``meta["damage"]``), so a strict run refuses a
+damaged session whose entry and cells a non-strict run left, and never reuses them; a worker lost mid-task is rescheduled by Dask
 (``retries``). BLAS runs one thread per worker process (distributed's nanny sets
 ``OMP/MKL/OPENBLAS_NUM_THREADS=1`` before the worker starts; the command's LocalCluster sets it too).
 
@@ -307,12 +310,14 @@ def _robot_hint_path(cache_dir: Path, log_sha256: str) -> Path:
 
 
 def extract_task(path: str, config: str | None, cache_dir: str, priors: Sequence[str] | None = None,
-                 overrides: dict[str, Any] | None = None, defaults: bool = True) -> dict[str, Any]:
+                 overrides: dict[str, Any] | None = None, defaults: bool = True,
+                 strict: bool = False) -> dict[str, Any]:
     """Read one session (unless cached) and return its cache entry's path, metadata, the cells
     already evaluated and, with ``defaults``, compare-kernels' default methods for each prior to
     evaluate (``priors``, default the one the log records) under the grid's learner ``overrides``.
-    A user error (unreadable log, wrong robot) comes back as ``{"error": ...}``."""
-    outcome = _extract(path, config, cache_dir)
+    A user error (unreadable log, wrong robot, with ``strict`` a damaged log) comes back as
+    ``{"error": ...}``."""
+    outcome = _extract(path, config, cache_dir, strict)
     if "error" in outcome or not defaults:
         return outcome
     try:
@@ -345,8 +350,10 @@ def _default_methods(outcome: dict[str, Any], priors: Sequence[str] | None,
     return out
 
 
-def _extract(path: str, config: str | None, cache_dir: str) -> dict[str, Any]:
-    """The extract stage proper: the cache entry (read the log if there is none) and its done cells."""
+def _extract(path: str, config: str | None, cache_dir: str, strict: bool = False) -> dict[str, Any]:
+    """The extract stage proper: the cache entry (read the log if there is none) and its done cells.
+    ``strict``: a damaged log is an error, whether read now or found in the cache (its recorded damage)."""
+    from .commands.common import strict_refusal
     from .config import load_robot_config
     from .fileio import sha256_of_file
 
@@ -364,9 +371,11 @@ def _extract(path: str, config: str | None, cache_dir: str) -> dict[str, Any]:
             entry = cache / f"{cache_key(log_sha, robot.sha256)}.npz"
             if entry.is_file():
                 meta = json.loads(str(np.load(entry, allow_pickle=False)["meta"]))
+                if strict and meta.get("damage"):  # a non-strict run's entry: refused, its cells not reused
+                    raise strict_refusal(path, meta["damage"])
                 return {**meta, "path": path, "cache": str(entry), "reused": True,
                         "done": _done_cells(cache, meta["key"]), "seconds": time.perf_counter() - started}
-        meta, arrays = _read_session(Path(path), config)
+        meta, arrays = _read_session(Path(path), config, strict)
         meta["sha256"] = log_sha
         meta["key"] = cache_key(log_sha, meta["config_sha256"])
         entry = cache / f"{meta['key']}.npz"
@@ -381,15 +390,16 @@ def _extract(path: str, config: str | None, cache_dir: str) -> dict[str, Any]:
         return {"path": path, "config": config, "sha256": log_sha, "error": f"{path}: {type(exc).__name__}: {exc}"}
 
 
-def _read_session(path: Path, config: str | None) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-    """The log's arrays and metadata (what the cache holds); user errors are RetargetErrors."""
+def _read_session(path: Path, config: str | None, strict: bool = False) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """The log's arrays and metadata (what the cache holds); user errors (with ``strict``, damage)
+    are RetargetErrors. Without ``strict`` damage is warned about (``check_damage``) and recorded."""
     from dataclasses import asdict
 
-    from .commands.common import load_inputs
+    from .commands.common import damage_text, load_inputs
     from .config import DEFAULT_CONFIG
     from .priors import LinearPrior
 
-    inputs = load_inputs(path, config, None)
+    inputs = load_inputs(path, config, None, strict=strict)
     ex = inputs.examples
     used = np.flatnonzero(ex.used & np.isfinite(ex.x).all(axis=1))
     used = used[np.argsort(ex.times_ns[used], kind="stable")]
@@ -423,7 +433,7 @@ def _read_session(path: Path, config: str | None) -> tuple[dict[str, Any], dict[
         "prior": recorded if recorded in cfg.priors else cfg.default_prior,
         "priors": list(priors), "kernel": kernel, "frames": int(arrays["times_ns"].shape[0]),
         "examples": int(used.size), "metadata": metadata, "notes": list(inputs.angle_notes),
-        "tool": f"retarget {__version__}",
+        "tool": f"retarget {__version__}", "damage": damage_text(inputs.session),
     }
     return meta, arrays
 
@@ -647,9 +657,10 @@ class Progress:
 
 
 def run_sweep(client: Any, sessions: Sequence[Path], grid: Grid, cache_dir: Path,
-              progress: Progress | None = None) -> SweepResult:
+              progress: Progress | None = None, strict: bool = False) -> SweepResult:
     """Extract every session, evaluate every (session, prior, method) cell not already in the cache,
-    and return the rows sorted (``sort_key``). ``client`` is a ``distributed.Client``."""
+    and return the rows sorted (``sort_key``). ``client`` is a ``distributed.Client``. ``strict``:
+    a damaged log is an error row (``--strict``), not evaluated."""
     from distributed import as_completed
 
     progress = progress or Progress()
@@ -663,7 +674,8 @@ def run_sweep(client: Any, sessions: Sequence[Path], grid: Grid, cache_dir: Path
     # Task keys are unique per run: two sweeps on one shared cluster must never share results.
     run = uuid.uuid4().hex[:12]
     futures = {client.submit(extract_task, str(Path(p).resolve()), cfg, str(cache), grid.priors, grid.settings,
-                             grid.methods is None, retries=RETRIES, pure=False, key=f"extract-{run}-{i}"): (p, cfg)
+                             grid.methods is None, strict, retries=RETRIES, pure=False,
+                             key=f"extract-{run}-{i}"): (p, cfg)
                for i, (p, cfg) in enumerate(jobs)}
     rows: list[dict[str, Any]] = []
     futures_eval: dict[Any, tuple[str, list[dict[str, Any]]]] = {}
@@ -703,7 +715,7 @@ def run_sweep(client: Any, sessions: Sequence[Path], grid: Grid, cache_dir: Path
             progress.advance("evaluate", 1)
     errors = sum(1 for r in rows if r.get("error"))
     provenance = {"tool": f"retarget {__version__}", "grid": grid.describe(),
-                  "sessions": [str(s) for s in sessions]}
+                  "sessions": [str(s) for s in sessions], "strict": strict}
     return SweepResult(sorted(rows, key=sort_key), len(sessions), counts["extracted"], counts["extract_reused"],
                        counts["cells"], counts["cells_reused"], errors, time.perf_counter() - started, provenance)
 

@@ -178,6 +178,53 @@ def test_train_with_examples_file_trains_the_merged_set_and_records_the_file(tmp
     assert json.loads(result.stdout)["summary"]["dropped"] == [3]
 
 
+def test_an_examples_file_for_a_log_without_examples_is_its_only_examples(tmp_path, monkeypatch):
+    """The case the file is for (a log recorded without an example topic): merged, not a traceback
+    (a (0, 0) target array could not be reshaped); train uses exactly the file's entries."""
+    session = _session()
+    write_session(tmp_path / "s.mcap", Session(source="constructed", times_ns=session.times_ns,
+                                               joint_names=SKELETON_JOINTS, positions=session.positions,
+                                               examples=Examples.empty(), robot="herb"))
+    _yaml(tmp_path / "c.yaml", "examples: [{t: 2.0, joints: {/j2: 0.9}}, {t: 9.0, joints: {j4: 1.4}}]\n")
+    merged = merge_examples(read_session(tmp_path / "s.mcap"), read_examples_file(tmp_path / "c.yaml", ARM), 20.0)
+    assert merged.examples.frame_index.tolist() == [60, 270] and merged.examples.joint_names == ("/j2", "/j4")
+    np.testing.assert_array_equal(merged.examples.targets, [[0.9, np.nan], [np.nan, 1.4]])
+    result = _invoke(["train", "s.mcap", "--examples", "c.yaml", "--json"], tmp_path, monkeypatch)
+    assert result.exit_code == 0, result.output
+    assert [row["number"] for row in json.loads(result.stdout)["examples"]] == [0, 1]
+
+
+def test_inspect_lists_the_files_examples_after_the_logs_saying_where_each_came_from(tmp_path, monkeypatch):
+    """inspect --examples: the log's examples (counted here with the mcap reader), then every entry of
+    the file (counted from the YAML written here), numbered after them, with the file's own values."""
+    import hashlib
+
+    import yaml
+    from mcap.reader import make_reader
+
+    write_session(tmp_path / "s.mcap", _session())
+    text = ("examples:\n  - t: 1.0\n    joints: {/j2: 0.7}\n  - t: 12.5\n    joints: {j1: 3.0, /j4: 1.1}\n"
+            "  - t: 4.0\n    joints: {/j7: -0.2}\n")
+    _yaml(tmp_path / "c.yaml", text)
+    entries = yaml.safe_load(text)["examples"]
+    with open(tmp_path / "s.mcap", "rb") as handle:
+        logged = sum(1 for _ in make_reader(handle).iter_messages(topics=["/retarget/examples"]))
+    result = _invoke(["inspect", "s.mcap", "--examples", "c.yaml", "--json"], tmp_path, monkeypatch)
+    assert result.exit_code == 0, result.output
+    report = json.loads(result.stdout)
+    rows = report["examples"]
+    assert len(rows) == logged + len(entries) and logged == 3
+    assert [r["source"] for r in rows] == ["log"] * logged + ["c.yaml"] * len(entries)
+    assert [r["index"] for r in rows] == list(range(logged + len(entries)))
+    for row, entry in zip(rows[logged:], entries):  # each labels the frame nearest its t (frames 1/30 s apart)
+        assert row["time_s"] == pytest.approx(entry["t"], abs=0.5 / FPS)
+        assert row["targets"] == {"/" + name.lstrip("/"): value for name, value in entry["joints"].items()}
+    assert report["examples_file"] == {"path": "c.yaml", "sha256": hashlib.sha256(text.encode()).hexdigest()}
+    monkeypatch.setenv("COLUMNS", "200")
+    table = _invoke(["inspect", "s.mcap", "--examples", "c.yaml"], tmp_path, monkeypatch).stdout
+    assert f"{logged + len(entries)} ({logged} from the log, {len(entries)} from c.yaml)" in table
+
+
 # ----------------------------------------------------------------------------- the log's own examples
 
 

@@ -241,3 +241,39 @@ def test_an_unreadable_mesh_is_one_warning_and_a_stand_in_and_each_file_is_read_
     assert loaded.stand_ins == ("shoulder", "shoulder_pitch")
     shapes = {v.link: v.shape for v in loaded.visuals}
     assert shapes == {"base": "mesh", "shoulder": "box", "shoulder_pitch": "box", "upper_arm": "mesh", "forearm": "mesh"}
+
+
+# ----------------------------------------------------------------------------- compare-kernels recording
+
+
+def test_compare_kernels_finds_the_meshes_through_package_path(tmp_path, monkeypatch, capsys):
+    """A config and URDF away from their package (so only --package-path can resolve package://):
+    every ghost robot of the compare-kernels recording carries each link's mesh, with the file's
+    vertices placed by the URDF (read here by hand)."""
+    shutil.copytree(PACKAGE / "meshes", tmp_path / "share" / "mesh_robot" / "meshes")
+    lone = tmp_path / "elsewhere"
+    lone.mkdir()
+    (lone / "robot.urdf").write_text(URDF.read_text())
+    (lone / "robot.yaml").write_text(CONFIG.read_text().replace("urdf: urdf/mesh_robot.urdf", "urdf: robot.urdf"))
+    session = _session(tmp_path)
+    examples = tmp_path / "examples.yaml"  # the session has none of its own: three after the fact
+    examples.write_text("examples:\n  - {t: 0.2, joints: {j2: 1.0}}\n  - {t: 0.7, joints: {j4: 1.3}}\n"
+                        "  - {t: 1.2, joints: {j1: 3.3, j2: 0.9}}\n")
+    monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
+    from retarget_cli.robot import package_roots
+
+    # without --package-path nothing resolves (no ROS_PACKAGE_PATH, no folder named mesh_robot above the URDF)
+    assert resolve_mesh("package://mesh_robot/meshes/base.stl", lone / "robot.urdf", package_roots()) is None
+    out = tmp_path / "compare.rrd"
+    code, _, err = _run(monkeypatch, capsys, "compare-kernels", session, "--config", lone / "robot.yaml", "--examples",
+                        examples, "--widths", "4", "--curvature", "2", "--out", out, "--package-path", tmp_path / "share")
+    assert code == 0, err
+    assert "mesh" not in err
+    data = read_back(out)
+    expected = _expected_link_vertices()
+    ghosts = sorted({entity.split("/")[2] for entity in data if entity.startswith("/ghosts/")})
+    assert len(ghosts) >= 2  # the prior and at least one trained method
+    for ghost in ghosts:
+        for link, vertices in expected.items():
+            recorded = _values(data[f"/ghosts/{ghost}/{viz.path_part(link)}"]["Mesh3D:vertex_positions"], 3)
+            _same_point_sets(recorded, vertices, atol=1e-6)

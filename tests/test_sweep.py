@@ -129,6 +129,48 @@ def test_local_and_remote_scheduler_give_identical_tables_and_resume(corpus, sch
     assert remote.read_bytes() == before
 
 
+def test_strict_makes_a_damaged_session_an_error_row_and_never_reuses_its_cells(corpus, scheduler, tmp_path, capsys):
+    """--strict: a log with a zeroed chunk is one error row holding the damage (the corpus goes on),
+    whether it is read now or a non-strict run left its cache entry and cells; without --strict the
+    same cache gives it evaluated rows. The frames lost are counted here from the intact file."""
+    from mcap.reader import make_reader
+    from test_mcap_damage import _chunks, _skeleton_messages
+
+    data = (corpus / "a.mcap").read_bytes()
+    start, end, chunk = _chunks(data)[5]
+    lost = _skeleton_messages(chunk)
+    with open(corpus / "a.mcap", "rb") as handle:
+        frames = make_reader(handle).get_summary().statistics.channel_message_counts[1]  # /skeleton
+    damaged = tmp_path / "corpus" / "a_zeroed.mcap"
+    damaged.parent.mkdir()
+    damaged.write_bytes(data[:start] + bytes(end - start) + data[end:])
+    out = tmp_path / "r.parquet"
+    args = [str(damaged), str(corpus / "day1" / "b.mcap"), "--out", str(out), "--grid", str(corpus / "grid.yaml"),
+            "--scheduler", scheduler]
+    refusal = f"{damaged.resolve()}: damaged: 1 chunks, {lost} frames lost ("
+
+    def damaged_rows() -> list[dict]:
+        return [r for r in _rows(out) if r["session"] == str(damaged)]
+
+    def refused() -> None:
+        (row,) = damaged_rows()
+        assert row["method"] is None and row["error"].startswith(refusal), row["error"]
+        assert row["error"].endswith("; refused by --strict") and "\n" not in row["error"]
+
+    first = _sweep(capsys, *args, "--strict")  # read now: refused, nothing of it cached as evaluated
+    refused()
+    assert (first["counts"]["cells"], first["counts"]["error_rows"]) == (3, 1)  # the intact session's cells only
+    plain = _sweep(capsys, *args)  # without --strict: evaluated, one row per method, on the frames left
+    rows = damaged_rows()
+    assert len(rows) == 3 and not any(r["error"] for r in rows)
+    assert {r["frames"] for r in rows} == {frames - lost}
+    assert plain["counts"]["cells"] == 6 and plain["counts"]["cells_reused"] == 3
+    again = _sweep(capsys, *args, "--strict")  # its entry and cells are in the cache now: refused all the same
+    refused()
+    assert again["counts"]["cells"] == 3 and again["counts"]["cells_reused"] == 3
+    assert again["provenance"]["strict"] is True
+
+
 def test_rows_hold_the_metrics_measured_independently(corpus, scheduler, tmp_path, capsys):
     """The prior's and the global offset's visited error, recomputed here from the log with numpy."""
     from retarget_cli.config import load_robot_config

@@ -4,7 +4,8 @@
 robot the log names, else ``herb``) and reads the log with that config's session settings;
 ``load_inputs`` goes on to the arrays that ``audit`` and ``compare-kernels`` analyse (limits, arm
 angles, examples, prior, intended poses); ``parse_drop`` is the one parser of ``--drop``;
-``examples_option`` the one declaration of ``--examples FILE.yaml`` (``logs.examples_file``).
+``examples_option`` the one declaration of ``--examples FILE.yaml`` (``logs.examples_file``),
+``package_path_option`` of ``--package-path DIR`` and ``strict_option`` of ``--strict``.
 Heavy modules are imported inside the functions so that ``retarget --help`` stays fast.
 """
 
@@ -65,7 +66,7 @@ EXAMPLES_HELP = ("Examples given after the fact: a YAML file 'examples: [{t: <se
 
 
 def examples_option() -> Any:
-    """The ``--examples FILE.yaml`` option, declared once for train, replay, audit and compare-kernels."""
+    """The ``--examples FILE.yaml`` option, declared once for train, replay, audit, compare-kernels and inspect."""
     import typer
 
     return typer.Option(None, "--examples", "-e", help=EXAMPLES_HELP, show_default=False, metavar="FILE.yaml")
@@ -100,15 +101,33 @@ def no_examples_error(session: Path, log: Any, purpose: str) -> RetargetError:
     return RetargetError(f"{session}: the session has no examples {purpose} ({where})")
 
 
+PACKAGE_PATH_HELP = ("Folder in which to find package://NAME/... meshes of the URDF (NAME/ inside it, or the package "
+                     "folder itself); repeatable; searched before ROS_PACKAGE_PATH.")
+
+
+def package_path_option() -> Any:
+    """The ``--package-path DIR`` option (repeatable), declared once for the commands that draw the
+    robot (replay, compare-kernels); they pass ``tuple(value or ())`` to ``robot.load_visuals``."""
+    import typer
+
+    return typer.Option(None, "--package-path", help=PACKAGE_PATH_HELP, show_default=False)
+
+
 STRICT_HELP = ("Refuse (exit 2) a log with any damage: chunks failing their CRC, chunks that cannot be "
                "decompressed or parsed, missing chunks, lost messages. Without it they are read past and warned about.")
 
 
-def strict_option() -> Any:
-    """The shared ``--strict`` option (every command that reads a session log declares it with this)."""
+SWEEP_STRICT_HELP = ("A damaged log (chunks failing their CRC, chunks that cannot be decompressed or parsed, missing "
+                     "chunks, lost messages) is an error row holding that damage, not evaluated; without it, it is "
+                     "evaluated and warned about. The corpus goes on either way.")
+
+
+def strict_option(help: str = STRICT_HELP) -> Any:
+    """The shared ``--strict`` option (every command that reads a session log declares it with this;
+    ``sweep`` with ``SWEEP_STRICT_HELP``: there a damaged log is an error row, not an exit)."""
     import typer
 
-    return typer.Option(False, "--strict", help=STRICT_HELP)
+    return typer.Option(False, "--strict", help=help)
 
 
 def check_damage(session: Any, strict: bool, path: Path | str | None = None) -> None:
@@ -117,19 +136,32 @@ def check_damage(session: Any, strict: bool, path: Path | str | None = None) -> 
     Every command that reads a log calls this once per log, so damage is never silent: the line is
     ``warning: LOG: damaged: N chunks, M frames lost (first fault)``.
     """
-    damage = getattr(session, "damage", None)
-    if damage is None:
+    text = damage_text(session)
+    if text is None:
         return
     where = path if path is not None else session.source
-    first = f" ({damage.details[0]})" if damage.details else ""
     if strict:
-        raise RetargetError(f"{where}: {damage.describe()}{first}; refused by --strict")
+        raise strict_refusal(where, text)
     from rich.markup import escape
 
     from ..console import stderr
 
-    stderr.print(f"[yellow]warning:[/yellow] {escape(f'{where}: {damage.describe()}{first}')}", highlight=False,
-                 soft_wrap=True)
+    stderr.print(f"[yellow]warning:[/yellow] {escape(f'{where}: {text}')}", highlight=False, soft_wrap=True)
+
+
+def damage_text(session: Any) -> str | None:
+    """``damaged: N chunks, M frames lost (first fault)`` for a damaged log, None for an intact one
+    (``sweep`` keeps it in its cache entry, so a ``--strict`` re-run refuses a cached session too)."""
+    damage = getattr(session, "damage", None)
+    if damage is None:
+        return None
+    first = f" ({damage.details[0]})" if damage.details else ""
+    return f"{damage.describe()}{first}"
+
+
+def strict_refusal(where: Path | str, text: str) -> RetargetError:
+    """The one-line error of ``--strict`` for log ``where`` with damage ``text`` (``damage_text``)."""
+    return RetargetError(f"{where}: {text}; refused by --strict")
 
 
 def read_with_config(session: Path, config: str | None, read_session: Any,

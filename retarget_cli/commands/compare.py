@@ -1,17 +1,18 @@
-"""`retarget compare-kernels [SESSION.mcap] --out COMPARE.rrd [--json]`.
+"""`retarget compare-kernels [SESSION.mcap] --out COMPARE.rrd [--json] [--package-path DIR]`.
 
 Trains, on the same examples (``compare.compare_session``): the prior, a sweep of fixed widths and of
 fixed curvatures spanning the session's correction sizes, the fixed widths matched to the reference
 curvature, a global constant offset and the batch kernel ridge solution; prints the headline rows,
 the sweep with its Pareto fronts and the summary (or, with ``--json``, one JSON document on stdout
-instead, provenance included) and writes the recording (``viz_compare.py``). With no session it runs
+instead, provenance included) and writes the recording (``viz_compare.py``; the robot's
+``package://`` meshes found in ``--package-path`` folders first, as replay finds them). With no session it runs
 on the bundled ``sample_logs/herb_unnatural.mcap``. Heavy imports stay inside ``run``.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any, List, Optional
 
 import numpy as np
 import typer
@@ -21,7 +22,8 @@ from ..compare import METHOD_DEFINITIONS, METRIC_DEFINITIONS
 from ..config import bundled_data_dir
 from ..errors import RetargetError
 from .paths import bundled_sample_fallback
-from .common import BVH_SCALE, USER, examples_option, examples_provenance, read_options, strict_option
+from .common import (BVH_SCALE, USER, examples_option, examples_provenance, package_path_option, read_options,
+                     strict_option)
 
 # Installed, sample_logs/ ships inside the package (config.bundled_data_dir); in a checkout it is the repository's.
 BUNDLED_SAMPLE = bundled_data_dir("sample_logs") / "herb_unnatural.mcap"
@@ -80,6 +82,7 @@ def run(
     far_distance: Optional[float] = typer.Option(
         None, "--far-distance", help="rad: far-grid points lie farther than this from every example. Default: the "
         "75th percentile of the visited frames' distances to their nearest example.", show_default=False),
+    package_path: Optional[List[Path]] = package_path_option(),
     bvh_scale: Optional[str] = BVH_SCALE,
     user: Optional[int] = USER,
     strict: bool = strict_option(),
@@ -141,7 +144,8 @@ def run(
                 "matched rivals; fronts: err = visited_error, far = far_change against curv = max_curvature, "
                 "acc = peak_offset_acceleration", SWEEP_COLUMNS, sweep_rows(result), json_mode=json_out)
     say.print(result.summary, markup=False)
-    _write_recording(out, result, inputs, np.isin(ex.numbers[used], report.flagged), provenance)
+    _write_recording(out, result, inputs, np.isin(ex.numbers[used], report.flagged), provenance,
+                     tuple(package_path or ()))
     if json_out:
         emit_json({**provenance, "title": title, **metrics_json(result), "audit": report.as_dict(),
                    "recording": str(out)})
@@ -302,7 +306,8 @@ def _audit(inputs: Any, settings: Any) -> Any:
     return audit_training(inputs.examples, inputs.prior, settings, inputs.limits, inputs.angles, inputs.intended)
 
 
-def _write_recording(out: Path, result: Any, inputs: Any, flagged: np.ndarray, provenance: dict[str, Any]) -> None:
+def _write_recording(out: Path, result: Any, inputs: Any, flagged: np.ndarray, provenance: dict[str, Any],
+                     package_paths: tuple[Path, ...] = ()) -> None:
     from .. import viz, viz_compare
     from ..compare import correction_sizes, example_slices, kernel_reach, stepwise_slices
     from ..config import OPERATOR_ANGLES
@@ -312,7 +317,7 @@ def _write_recording(out: Path, result: Any, inputs: Any, flagged: np.ndarray, p
     from ..compare import headline_labels
 
     robot = load_robot(inputs.config)
-    loaded = load_visuals(robot)  # package:// through ROS_PACKAGE_PATH and the URDF's own package folder
+    loaded = load_visuals(robot, package_paths)  # package://: --package-path, ROS_PACKAGE_PATH, the URDF's package
     for warning in loaded.warnings:
         stderr.print(f"warning: {warning}", markup=False, highlight=False, soft_wrap=True)
     geometry, _ = viz.geometry_from_visuals(loaded.visuals)

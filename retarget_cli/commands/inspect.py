@@ -1,7 +1,10 @@
-"""`retarget inspect SESSION.mcap [--config NAME] [--json]`: summarise a session log.
+"""`retarget inspect SESSION.mcap [--config NAME] [--json] [--examples FILE.yaml]`: summarise a session log.
 
 Parses options and delegates to ``logs.reader.read_log`` and ``logs.summary.summarize``; prints
-tables (or JSON on stdout with ``--json``). A truncated file is reported with what was recovered
+tables (or JSON on stdout with ``--json``). With ``--examples FILE.yaml`` the side file's examples
+are merged after the log's as train and replay merge them (``common.add_examples``: same numbers,
+same skips) and listed with them; each example says where it came from (``source``: ``log`` or the
+file's path) and the JSON carries the file's path and SHA-256 (``examples_file``). A truncated file is reported with what was recovered
 and a warning, exit code 0. Without ``--config`` the config the log names is used (its recorded
 path, else its robot's name on the search path); if it is found nowhere, the default robot, with a
 warning saying so.
@@ -22,7 +25,8 @@ from .. import __version__
 from ..config import DEFAULT_CONFIG, load_robot_config, logged_config
 from ..console import config_label, console, emit_json, print_table
 from ..fileio import sha256_of_file
-from .common import BVH_SCALE, USER, check_damage, read_options, strict_option
+from .common import (BVH_SCALE, USER, add_examples, check_damage, examples_option, examples_provenance, read_options,
+                     strict_option)
 
 
 def run(
@@ -32,6 +36,7 @@ def run(
     bvh_scale: Optional[str] = BVH_SCALE,
     user: Optional[int] = USER,
     strict: bool = strict_option(),
+    examples_file: Optional[Path] = examples_option(),
 ) -> None:
     from ..logs.reader import read_log
     from ..logs.summary import summarize
@@ -53,7 +58,15 @@ def run(
             if robot.session != first.session:  # its own read settings (confidence, topics): read again
                 contents = read_log(session, robot, options)
     check_damage(contents.session, strict, session)
+    from_log = len(contents.session.examples)
+    if examples_file is not None:  # merged as the commands that train merge them: they count what train uses
+        from dataclasses import replace
+
+        contents = replace(contents, session=add_examples(contents.session, robot, examples_file))
     report = summarize(contents, robot)
+    for k, example in enumerate(report["examples"]):  # merge_examples puts the log's first, then the file's
+        example["source"] = "log" if k < from_log else str(examples_file)
+    report["examples_file"] = examples_provenance(examples_file)
     # "config" is the preset file read (herb_unnatural), as the table's label says; "robot" its robot.
     preset = Path(str(robot.path)).stem
     report["config"] = preset
@@ -87,7 +100,7 @@ def _print(report: dict[str, Any], json_mode: bool) -> None:
         ("rate", "-" if rate is None else f"{rate:.2f} Hz"),
         ("dropped frames", f"{report['dropped_frames']} in {report['gaps']} gaps"),
         ("incomplete frames", report["incomplete_frames"]),
-        ("examples", len(report["examples"])),
+        ("examples", _examples_text(report)),
         ("joints never seen", ", ".join(report["joints_never_seen"]) or "-"),
         ("truncated", "yes" if report["truncated"] else "no"),
         ("damaged", _damage_text(report["damage"])),
@@ -98,8 +111,9 @@ def _print(report: dict[str, Any], json_mode: bool) -> None:
         for t in report["topics"]
     ], json_mode)
     if report["examples"]:
-        print_table("Examples", ("#", "time (s)", "frame", "joints"), [
-            (e["index"], f"{e['time_s']:.3f}", e["frame"], ", ".join(e["joints"]) or "(none)") for e in report["examples"]
+        print_table("Examples", ("#", "time (s)", "frame", "joints", "from"), [
+            (e["index"], f"{e['time_s']:.3f}", e["frame"], ", ".join(e["joints"]) or "(none)", e["source"])
+            for e in report["examples"]
         ], json_mode)
     angles = report["arm_angles"]
     if angles is not None:
@@ -109,6 +123,15 @@ def _print(report: dict[str, Any], json_mode: bool) -> None:
         ], json_mode)
     for warning in report["warnings"]:
         out.print(f"[yellow]warning:[/yellow] {escape(warning)}", highlight=False)
+
+
+def _examples_text(report: dict[str, Any]) -> str:
+    """``14`` or, with --examples, ``14 (11 from the log, 3 from FILE)``."""
+    examples = report["examples"]
+    if report["examples_file"] is None:
+        return str(len(examples))
+    from_log = sum(1 for e in examples if e["source"] == "log")
+    return f"{len(examples)} ({from_log} from the log, {len(examples) - from_log} from {report['examples_file']['path']})"
 
 
 def _damage_text(damage: dict[str, Any] | None) -> str:

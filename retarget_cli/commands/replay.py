@@ -21,7 +21,7 @@ import typer
 from .. import __version__
 from ..errors import RetargetError
 from .paths import bundled_sample_fallback
-from .common import BVH_SCALE, USER, examples_option, read_options, strict_option
+from .common import BVH_SCALE, USER, examples_option, package_path_option, read_options, strict_option
 
 DEFAULT_MODEL = Path("model.yaml")
 MAX_JSON_EVENTS = 200  # the recording has them all; JSON lists the first ones and the total
@@ -52,9 +52,7 @@ def run(
         help="Print an example entry for --examples FILE.yaml at T seconds from the first frame (repeatable): "
         "the replayed function's joint values at the nearest frame with arm angles, to edit into the pose you "
         "want, and the `retarget train` command that retrains with it."),
-    package_path: Optional[List[Path]] = typer.Option(
-        None, "--package-path", help="Folder in which to find package://NAME/... meshes of the URDF (NAME/ inside it, "
-        "or the package folder itself); repeatable; searched before ROS_PACKAGE_PATH.", show_default=False),
+    package_path: Optional[List[Path]] = package_path_option(),
     json_out: bool = typer.Option(False, "--json", help="Print the summary as JSON on stdout (tables go to stderr)."),
     bvh_scale: Optional[str] = BVH_SCALE,
     user: Optional[int] = USER,

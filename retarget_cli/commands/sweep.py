@@ -1,5 +1,5 @@
 """`retarget sweep CORPUS... --out results.parquet [--grid GRID.yaml] [--workers N] [--scheduler ADDRESS]
-[--cache DIR] [--json] [--rrd OUT.rrd]`.
+[--cache DIR] [--json] [--rrd OUT.rrd] [--strict]`.
 
 compare-kernels over a whole corpus of sessions on Dask (``retarget_cli/sweep.py``): parse, start or
 connect to the cluster, delegate, print progress (stderr), the summary table (or one JSON document
@@ -17,6 +17,7 @@ import typer
 
 from .. import __version__
 from ..errors import RetargetError
+from .common import SWEEP_STRICT_HELP, strict_option
 
 EPILOG = (
     "CORPUS: session files, folders (searched for every format the reader reads) and glob patterns. "
@@ -26,7 +27,8 @@ EPILOG = (
     "Stages: extract (one task per session: read once, cached under --cache keyed by the log's sha256, "
     "the config's hash and the tool version), evaluate (one task per session x block of methods, about "
     "a second each), aggregate (one Parquet table, sorted: the same corpus gives the same bytes). "
-    "A session that cannot be read or trained is a row with its error; a re-run with the same cache "
+    "A session that cannot be read or trained is a row with its error; so is, with --strict, a damaged "
+    "log (without it the log is evaluated and its damage warned about); a re-run with the same cache "
     "reuses every cell already done and says how many. Exit 0 when the table was written (even with "
     "error rows), 2 on bad input."
 )
@@ -52,6 +54,7 @@ def run(
     rrd: Optional[Path] = typer.Option(
         None, "--rrd", help="Also write the corpus view: per-session points on the error-vs-curvature plane, "
         "each family's front, the distribution per method.", show_default=False),
+    strict: bool = strict_option(SWEEP_STRICT_HELP),
 ) -> None:
     """Run compare-kernels over a corpus of sessions as Dask tasks; write one Parquet table."""
     from .. import sweep
@@ -73,7 +76,7 @@ def run(
     client, cluster = sweep.connect(scheduler, n_workers)
     try:
         with _Bars() as bars:
-            result = sweep.run_sweep(client, sessions, the_grid, cache_dir, bars.callbacks())
+            result = sweep.run_sweep(client, sessions, the_grid, cache_dir, bars.callbacks(), strict)
     finally:
         client.close()
         if cluster is not None:

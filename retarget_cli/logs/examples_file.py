@@ -160,7 +160,8 @@ def merge_examples(session: Session, extra: FileExamples, tolerance_ms: float) -
             columns.append(name)
         file_columns.append(key[name.lstrip("/")])
     targets = np.full((len(own) + keep.size, len(columns)), np.nan)
-    targets[: len(own), : len(own.joint_names)] = np.asarray(own.targets, dtype=float).reshape(len(own), -1)
+    # (n, J) even for a log without examples, whose targets are (0, 0) (reshape(0, -1) cannot infer that)
+    targets[: len(own), : len(own.joint_names)] = np.asarray(own.targets, dtype=float).reshape(len(own), len(own.joint_names))
     targets[len(own):, file_columns] = extra.targets[keep]
     examples = Examples(
         times_ns=np.concatenate([np.asarray(own.times_ns, dtype=np.int64), frames[index[keep]]]),
