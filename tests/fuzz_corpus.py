@@ -1,16 +1,22 @@
-"""A seeded mutation corpus over the bundled inputs (issue 11): MCAP logs, model files, robot configs, URDFs.
+"""A seeded mutation corpus over the inputs a user hands the tool (issue 11): MCAP logs, ROS 1 ``.bag``
+and rosbag2 ``.db3`` recordings, BVH clips, model files, robot configs, URDFs.
 
 ``build_base(folder)`` writes the unmutated inputs once: a 30 s cut of ``sample_logs/herb_unnatural.mcap``
 (rewritten by the project's own writer: every topic, the metadata and the examples in that window),
 the two other bundled samples, a model trained on the cut, ``configs/herb.yaml`` with an absolute
-URDF path, and HERB's URDF. ``mutants(base, count, seed)`` yields ``Mutant``s, the same bytes for the
+URDF path, HERB's URDF, an openni_tracker ``.bag`` and the same messages as a rosbag2 ``.db3`` (3 s,
+per-joint ``/tf`` and ``JointState`` examples, written with rosbags' writers by
+``tests/test_logs_bags.write_bag``), and a 4 s CMU-style BVH clip (``tests/test_logs_bvh.bvh_text``)
+with an examples file for it. ``mutants(base, count, seed)`` yields ``Mutant``s, the same bytes for the
 same seed: byte-level damage (bit flips, overwritten, zeroed, deleted, duplicated or inserted
-stretches, truncation), MCAP record-level damage (a zeroed, removed or CRC-failing chunk, a record
-length inside a CRC-valid chunk pointing past its end, a huge top-level length) and text-level
-mutations of YAML and URDF (numbers made huge, non-finite, negative or 400 digits long, values made
-lists, mappings, deep nesting, billion-laughs aliases or long strings, lines deleted, duplicated or
-re-indented, bad UTF-8; URDF names duplicated, joints cycled, axes and origins with 2, 4 or
-non-finite components, arm joints made fixed).
+stretches, truncation; MCAP, ``.bag``, ``.db3``), MCAP record-level damage (a zeroed, removed or
+CRC-failing chunk, a record length inside a CRC-valid chunk pointing past its end, a huge top-level
+length), text-level mutations of YAML and URDF (numbers made huge, non-finite, negative or 400
+digits long, values made lists, mappings, deep nesting, billion-laughs aliases or long strings,
+lines deleted, duplicated or re-indented, bad UTF-8; URDF names duplicated, joints cycled, axes and
+origins with 2, 4 or non-finite components, arm joints made fixed) and of BVH (numbers made huge,
+non-finite or not numbers, CHANNELS counts and names wrong, braces unbalanced, ``Frames``/``Frame
+Time`` wrong, joints renamed, lines deleted or duplicated).
 
 ``Mutant.command(folder, base)`` is the ``retarget`` command line that reads it. Used by
 ``tests/test_fuzz.py`` (in-process, time-budgeted) and ``benchmarks/fuzz.py`` (the real executable
@@ -31,7 +37,13 @@ REPO = Path(__file__).resolve().parents[1]
 SAMPLES = REPO / "sample_logs"
 CUT_SECONDS = 30.0
 
-KINDS = ("mcap", "model", "config", "urdf")
+KINDS = ("mcap", "bag", "db3", "bvh", "model", "config", "urdf")
+#: One cycle of the kinds, in the order mutants are made: a budgeted run (tests/test_fuzz.py) that
+#: stops early has run every kind in these proportions (4 MCAP : 1 bag : 1 db3 : 2 BVH : 2 model :
+#: 2 config : 1 URDF; MCAP has the most ways to break, BVH is text parsed by our own code).
+ORDER = ("mcap", "bvh", "model", "bag", "config", "mcap", "urdf", "db3", "mcap", "bvh", "model", "config", "mcap")
+SUFFIX = {"mcap": ".mcap", "bag": ".bag", "db3": ".db3", "bvh": ".bvh", "model": ".yaml", "config": ".yaml",
+          "urdf": ".urdf"}
 
 
 @dataclass(frozen=True)
@@ -44,6 +56,10 @@ class Base:
     model: Path
     config: Path
     urdf: Path
+    bag: Path  # ROS 1 openni_tracker recording with examples
+    db3: Path  # the same messages as a rosbag2 SQLite file (read on its own, without metadata.yaml)
+    bvh: Path  # a motion-capture clip (no examples of its own) ...
+    bvh_examples: Path  # ... and an examples file for it (train --examples)
 
 
 @dataclass(frozen=True)
@@ -55,8 +71,7 @@ class Mutant:
 
     def write(self, folder: Path, base: Base) -> Path:
         """Write the mutant into ``folder`` (with a config pointing at it, for URDFs); return its path."""
-        suffix = {"mcap": ".mcap", "model": ".yaml", "config": ".yaml", "urdf": ".urdf"}[self.kind]
-        path = folder / f"mutant{suffix}"
+        path = folder / f"mutant{SUFFIX[self.kind]}"
         path.write_bytes(self.data)
         if self.kind == "urdf":
             config = base.config.read_text().replace(str(base.urdf), str(path))
@@ -75,6 +90,15 @@ class Mutant:
             if pick == 1:
                 return ["audit", str(path)]
             return ["inspect", str(path)] + (["--json"] if pick == 2 else [])
+        if self.kind in ("bag", "db3", "bvh"):  # train (a clip with the examples file), replay, convert, inspect
+            if pick == 0:
+                extra = ["--examples", str(base.bvh_examples)] if self.kind == "bvh" else []
+                return ["train", str(path), *extra, "--out", str(out / "model.yaml")]
+            if pick == 1:
+                return ["replay", str(path), "--prior-only", "--out", str(out / "run.rrd")]
+            if pick == 2:
+                return ["convert", str(path), "--out", str(out / "converted.mcap")]
+            return ["inspect", str(path)] + (["--json"] if pick == 3 else [])
         if self.kind == "model":
             if pick in (0, 1):
                 return ["replay", str(base.session), "--model", str(path), "--out", str(out / "run.rrd")]
@@ -131,28 +155,62 @@ def build_base(folder: Path) -> Base:
     config_path = folder / "herb.yaml"
     config_path.write_text(re.sub(r"(?m)^urdf: .*$", f"urdf: {urdf}", text))
     mcaps = (session, SAMPLES / "herb_natural.mcap", SAMPLES / "herb_ros2.mcap")
-    return Base(folder, session, mcaps, model, config_path, urdf)
+    return Base(folder, session, mcaps, model, config_path, urdf, *_bags(folder), *_bvh(folder))
+
+
+def _bags(folder: Path) -> tuple[Path, Path]:
+    """A ROS 1 ``.bag`` and a rosbag2 ``.db3`` of one openni_tracker recording (90 frames, 4 examples)."""
+    from test_logs_bags import write_bag  # the tests' bag writer (rosbags' own writers)
+    from test_logs_realistic import openni_stream, skeleton_of, truth
+
+    messages, firsts = openni_stream(skeleton_of(truth(90)), seed=7, second_user=range(20, 40))
+    examples = [(int(firsts[k]) + 1_000_000, {"/j1": 3.6 + 0.02 * i, "/j2": 0.5, "/j4": 1.1})
+                for i, k in enumerate((10, 35, 60, 80))]
+    bag = folder / "openni.bag"
+    write_bag(bag, messages, examples, "bag")
+    write_bag(folder / "openni_rosbag2", messages, examples, "rosbag2")
+    db3 = folder / "openni.db3"
+    db3.write_bytes(next((folder / "openni_rosbag2").glob("*.db3")).read_bytes())
+    return bag, db3
+
+
+def _bvh(folder: Path) -> tuple[Path, Path]:
+    """A BVH clip (120 frames at 30 Hz, CMU names, centimetres) and an examples file for it."""
+    from test_logs_bvh import bvh_text, motion  # the tests' clip writer
+
+    clip = folder / "clip.bvh"
+    clip.write_text(bvh_text(motion(120, seed=2), frame_time=1 / 30))
+    examples = folder / "clip_examples.yaml"
+    examples.write_text("examples:\n" + "".join(f"  - {{t: {t}, joints: {{/j1: {3.3 + 0.1 * k}, /j2: 0.6, /j4: 1.2}}}}\n"
+                                               for k, t in enumerate((0.5, 1.5, 2.5, 3.5))))
+    return clip, examples
 
 
 # ----------------------------------------------------------------------------- mutations
 
 
 def mutants(base: Base, count: int, seed: int = 0) -> Iterator[Mutant]:
-    """``count`` mutants, kinds in the proportions 5 MCAP : 2 model : 2 config : 1 URDF, seeded."""
+    """``count`` mutants, kinds in the proportions of ``ORDER``, seeded."""
     rng = random.Random(seed)
     sources = {
         "mcap": [p.read_bytes() for p in base.mcaps],
+        "bag": [base.bag.read_bytes()],
+        "db3": [base.db3.read_bytes()],
+        "bvh": [base.bvh.read_bytes()],
         "model": [base.model.read_bytes()],
         "config": [base.config.read_bytes()],
         "urdf": [base.urdf.read_bytes()],
     }
-    order = ["mcap"] * 5 + ["model"] * 2 + ["config"] * 2 + ["urdf"]
     for index in range(count):
-        kind = order[index % len(order)]
+        kind = ORDER[index % len(ORDER)]
         # mostly the small cut: the bundled samples are 4x larger and slower to read
         source = sources[kind][0 if kind != "mcap" or rng.random() < 0.8 else rng.randrange(1, 3)]
         if kind == "mcap":
             name, data = (_mcap_mutation if rng.random() < 0.5 else _byte_mutation)(rng, source)
+        elif kind in ("bag", "db3"):
+            name, data = _byte_mutation(rng, source, _HEADER[kind], in_place=True)
+        elif kind == "bvh":
+            name, data = (_bvh_mutation if rng.random() < 0.7 else _text_mutation)(rng, source)
         elif kind == "urdf":
             name, data = (_urdf_mutation if rng.random() < 0.6 else _text_mutation)(rng, source)
         else:
@@ -160,15 +218,28 @@ def mutants(base: Base, count: int, seed: int = 0) -> Iterator[Mutant]:
         yield Mutant(kind, name, data, index)
 
 
-def _byte_mutation(rng: random.Random, data: bytes) -> tuple[str, bytes]:
+#: Bytes at the start left alone by byte damage: the magic that tells the file's kind (MCAP's 8, the
+#: ROS 1 bag's ``#ROSBAG V2.0\n``; SQLite's 16-byte magic, its header's page size and counters
+#: are damaged on purpose: that is what a broken ``.db3`` looks like).
+_HEADER = {"mcap": 8, "bag": 13, "db3": 16}
+
+
+#: Byte damage; bags and SQLite files locate their records by offsets (a bag's index, SQLite's pages), so
+#: a shifted tail is mostly refused at open: their mutants are mostly damage in place, which reaches
+#: the messages (a flipped translation, a broken header field, a bad page).
+_BYTE_HOWS = ["flip", "overwrite", "zero", "delete", "duplicate", "truncate", "insert"]
+_IN_PLACE_HOWS = ["flip", "flip", "flip", "overwrite", "overwrite", "zero"] + _BYTE_HOWS
+
+
+def _byte_mutation(rng: random.Random, data: bytes, keep: int = 8, in_place: bool = False) -> tuple[str, bytes]:
     data = bytearray(data)
     n = len(data)
-    how = rng.choice(["flip", "overwrite", "zero", "delete", "duplicate", "truncate", "insert"])
-    at = rng.randrange(8, n)
+    how = rng.choice(_IN_PLACE_HOWS if in_place else _BYTE_HOWS)
+    at = rng.randrange(keep, n)
     span = min(n - at, rng.choice([1, 4, 16, 64, 256, 4096]))
     if how == "flip":
         for _ in range(rng.randint(1, 16)):
-            k = rng.randrange(8, n)
+            k = rng.randrange(keep, n)
             data[k] ^= 1 << rng.randrange(8)
     elif how == "overwrite":
         data[at:at + span] = bytes(rng.randrange(256) for _ in range(span))
@@ -296,6 +367,77 @@ def _yaml_mutation(rng: random.Random, data: bytes) -> tuple[str, bytes]:
             return "yaml:bomb-nested", head + data[:start] + b"*b8" + data[end:]
         return "yaml:bomb", head + data[:start] + b"*b8" + data[end:]
     return f"yaml:anchor@{start}", data[:start] + b"&x " + data[start:end] + b"\nextra_alias: *x" + data[end:]
+
+
+_BVH_NUMBER = re.compile(rb"(?<![\w.+-])[-+]?\d+(\.\d+)?(e[+-]?\d+)?(?![\w.])")
+_EVIL_BVH_NUMBERS = [b"1e400", b"-1e400", b"nan", b"inf", b"-inf", b"1e308", b"-1e308", b"1e30", b"0", b"-0",
+                     b"1e-320", b"x", b"", b"1,5", b"0x10", b"1" + b"0" * 400]
+_EVIL_FRAME_TIMES = [b"0", b"-1", b"nan", b"inf", b"1e300", b"1e-300", b"x", b""]
+
+
+def _bvh_mutation(rng: random.Random, data: bytes) -> tuple[str, bytes]:
+    """BVH-aware damage: a number, a CHANNELS line, a brace, the frame count or time, a joint name, a line."""
+    head, _, motion = data.partition(b"MOTION")
+    how = rng.choice(["number", "number", "motion-number", "channels", "brace", "frames", "name", "hierarchy-line",
+                      "motion-line"])
+    if how in ("number", "motion-number"):  # offsets (hierarchy) or channel values (motion)
+        start = 0 if how == "number" else len(head)
+        found = list(_BVH_NUMBER.finditer(data, start, len(head) if how == "number" else len(data)))
+        match = rng.choice(found)
+        return f"bvh:{how}@{match.start()}", data[:match.start()] + rng.choice(_EVIL_BVH_NUMBERS) + data[match.end():]
+    lines = data.split(b"\n")
+    in_head = [k for k, line in enumerate(lines) if k < head.count(b"\n")]
+    if how == "channels":
+        k = rng.choice([k for k in in_head if lines[k].strip().startswith(b"CHANNELS")])
+        words = lines[k].split()
+        count = int(words[1])
+        change = rng.choice(["count", "drop", "add", "bogus"])
+        if change == "count":
+            words[1] = str(rng.choice([count - 1, count + 1, 0, -1, 999999999, 2**40])).encode()
+        elif change == "drop":
+            del words[-1]
+        elif change == "add":
+            words.append(b"Zrotation")
+        else:
+            words[rng.randrange(2, len(words))] = rng.choice([b"Wrotation", b"Xscale", b"rotation", b"X"])
+        lines[k] = lines[k][: len(lines[k]) - len(lines[k].lstrip())] + b" ".join(words)
+        return f"bvh:channels-{change}@{k}", b"\n".join(lines)
+    if how == "brace":
+        braces = [k for k in in_head if lines[k].strip() in (b"{", b"}")]
+        k = rng.choice(braces)
+        change = rng.choice(["delete", "duplicate", "flip"])
+        if change == "delete":
+            del lines[k]
+        elif change == "duplicate":
+            lines.insert(k, lines[k])
+        else:
+            lines[k] = lines[k].replace(b"{", b"}") if b"{" in lines[k] else lines[k].replace(b"}", b"{")
+        return f"bvh:brace-{change}@{k}", b"\n".join(lines)
+    if how == "frames":
+        if rng.random() < 0.5:
+            k = next(k for k, line in enumerate(lines) if line.startswith(b"Frames:"))
+            frames = int(lines[k].split()[1])
+            lines[k] = b"Frames: " + str(rng.choice([0, frames - 1, frames + 1, -1, 10**12, 2**64])).encode()
+        else:
+            k = next(k for k, line in enumerate(lines) if line.startswith(b"Frame Time:"))
+            lines[k] = b"Frame Time: " + rng.choice(_EVIL_FRAME_TIMES)
+        return f"bvh:frames@{k}", b"\n".join(lines)
+    if how == "name":
+        joints = [k for k in in_head if lines[k].strip().split()[:1] in ([b"JOINT"], [b"ROOT"])]
+        k = rng.choice(joints)
+        other = lines[rng.choice(joints)].split()[-1]
+        new = rng.choice([other, b"", b"x" * 5000, b"Left:Arm", b"RightHand RightHand", b"\xff\xfe"])
+        lines[k] = lines[k].split()[0] + b" " + new
+        return f"bvh:name@{k}", b"\n".join(lines)
+    if how == "hierarchy-line":
+        k = rng.choice(in_head)
+    else:
+        k = rng.randrange(len(in_head), len(lines))
+    if rng.random() < 0.7:
+        del lines[k]
+    else:
+        lines.insert(k, lines[k])
+    return f"bvh:{how}@{k}", b"\n".join(lines)
 
 
 _URDF_ATTRIBUTE = re.compile(rb'(xyz|rpy|lower|upper|effort|velocity|name|link|type)="([^"]*)"')

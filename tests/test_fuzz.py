@@ -1,9 +1,11 @@
 """Fuzzing in the suite (issue 11): property tests of the parsers and the learner's inputs, and a
-seeded mutation corpus over the samples run through ``retarget_cli.cli.main`` in-process.
+seeded mutation corpus (MCAP, ``.bag``, ``.db3``, BVH, model, config, URDF) run through
+``retarget_cli.cli.main`` in-process.
 
 The corpus run has a time budget (``RETARGET_FUZZ_BUDGET_S``, default 60 s): it runs mutants in
 their seeded order until the budget is spent (at least ``MIN_RUN``), so a slow machine runs fewer,
-never times out. Every run must end in exit 0, or exit 2 with one ``error:`` line; anything else
+never times out; the kinds interleave (``fuzz_corpus.ORDER``), so a run cut short has run each kind
+in proportion. Every run must end in exit 0, or exit 2 with one ``error:`` line; anything else
 (a traceback, another exit code, a partial file left behind) fails with the mutant named. The long
 run with the real executable, a memory limit and a timeout is ``benchmarks/fuzz.py``.
 """
@@ -29,7 +31,10 @@ from retarget_cli.safe_yaml import MODEL_LIMITS, parse_yaml
 
 from fuzz_corpus import build_base, mutants, outcome_is_clean, partial_files
 
-CORPUS_SIZE = 320  # mutants generated (seeded): 160 MCAP, 64 model, 64 config, 32 URDF
+# Mutants generated (seeded), 26 cycles of fuzz_corpus.ORDER: 104 MCAP, 26 .bag, 26 .db3, 52 BVH, 52 model,
+# 52 config, 26 URDF. Sized so that the whole corpus takes no longer than the 320 mutants of MCAP, model,
+# config and URDF did before bags and BVH joined (about 0.13 s a mutant against 0.15 s).
+CORPUS_SIZE = 338
 MIN_RUN = 40
 BUDGET_S = float(os.environ.get("RETARGET_FUZZ_BUDGET_S", "60"))
 PROPERTY = settings(max_examples=150, deadline=None, derandomize=True,
@@ -120,7 +125,8 @@ def test_corpus_is_seeded_and_large_enough(base):
     again = [(m.kind, m.name, m.data) for m in mutants(base, CORPUS_SIZE, seed=0)]
     assert first == again and len(first) >= 300
     kinds = [kind for kind, _, _ in first]
-    assert {k: kinds.count(k) for k in set(kinds)} == {"mcap": 160, "model": 64, "config": 64, "urdf": 32}
+    assert {k: kinds.count(k) for k in set(kinds)} == {"mcap": 104, "bag": 26, "db3": 26, "bvh": 52, "model": 52,
+                                                       "config": 52, "urdf": 26}
     assert len({data for _, _, data in first}) > 0.9 * len(first)  # mutants differ
 
 

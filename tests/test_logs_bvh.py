@@ -184,3 +184,40 @@ def test_bvh_without_arm_joints_names_what_it_has(tmp_path):
     short.write_text(bvh_text(motion(3))[:-40])
     with pytest.raises(RetargetError, match=r"short\.bvh: MOTION holds \d+ numbers, but 3 frames x \d+ channels need"):
         read_session(short, HERB)
+
+
+@pytest.mark.parametrize("frame_time, why", [
+    ("x", r"Frame Time 'x' must be a positive number of seconds"),  # was a ValueError traceback
+    ("1e-300", r"Frame Time 1e-300 s: 3 frames would not have distinct times in nanoseconds"),  # inspect divided by 0
+    ("1e300", r"Frame Time 1e300 s: 3 frames would not have distinct times in nanoseconds"),  # int64 overflow
+])
+def test_a_frame_time_that_cannot_time_the_frames_is_one_line_naming_it(tmp_path, monkeypatch, capsys, frame_time, why):
+    """Found by the fuzz corpus: every frame at 0 ns (1e-300 s), times past int64 (1e300 s), not a number."""
+    from cli_run import run_cli
+
+    text = bvh_text(motion(3))
+    written = text.replace(f"Frame Time: {1 / 120:.8f}", f"Frame Time: {frame_time}")
+    assert written != text
+    path = tmp_path / "clip.bvh"
+    path.write_text(written)
+    with pytest.raises(RetargetError, match=rf"clip\.bvh: {why}"):
+        read_session(path, HERB)
+    code, _, err = run_cli(monkeypatch, capsys, "inspect", path)
+    assert code == 2 and err.startswith("error: ") and err.count("\n") == 1 and "Frame Time" in err
+
+
+def test_non_finite_offsets_and_a_channel_count_that_is_no_number_name_their_line(tmp_path):
+    """An OFFSET of inf or nan was read and failed later as 'cannot tell the BVH unit: ... nan units
+    tall'; a CHANNELS count of '1e3' as Python's int() message. Each now names the line and the field."""
+    lines = bvh_text(motion(3)).split("\n")
+    offset = next(k for k, line in enumerate(lines) if line.strip().startswith("OFFSET"))
+    channels = next(k for k, line in enumerate(lines) if line.strip().startswith("CHANNELS"))
+    for bad, k, why in ((lines[offset].replace("OFFSET 0.000000", "OFFSET nan"), offset, "OFFSET needs three finite numbers"),
+                        (lines[offset].replace("OFFSET 0.000000", "OFFSET 1e400"), offset, "OFFSET needs three finite numbers"),
+                        (lines[channels].replace("CHANNELS 6", "CHANNELS 1e3"), channels,
+                         "CHANNELS needs the number of channels first, got '1e3'")):
+        assert bad != lines[k]
+        path = tmp_path / "clip.bvh"
+        path.write_text("\n".join(lines[:k] + [bad] + lines[k + 1:]))
+        with pytest.raises(RetargetError, match=rf"clip\.bvh: line {k + 1}: {why}"):
+            read_session(path, HERB)

@@ -41,7 +41,9 @@ Placement (the frame convention): the clip's up axis is the rest pose's hips-to-
 its median torso stands 2.2 m in front of the sensor and 0.15 m above it: positions are then in
 the tracker's sensor frame (openni_depth_frame's ROS convention: x out of the sensor, y to the
 sensor's left, z up), as a teleoperator facing a Kinect. One rigid transform for the whole clip:
-the actor's own walking and turning are kept. Frame ``k`` is at ``k * Frame Time``.
+the actor's own walking and turning are kept. Frame ``k`` is at ``k * Frame Time`` rounded to integer
+nanoseconds; a Frame Time that cannot give distinct int64 times (under 1 ns, or a clip longer than
+``MAX_CLIP_S``) is refused, so every session this reader returns has strictly increasing frame times.
 """
 
 from __future__ import annotations
@@ -61,6 +63,7 @@ HEIGHT_M = 1.7  # the standing height units are judged by
 HEIGHT_RANGE_M = (1.0, 2.4)
 SENSOR_DISTANCE_M = 2.2  # the actor's median torso in front of the sensor (skeleton.SensorPlacement)
 SENSOR_BELOW_TORSO_M = 0.15
+MAX_CLIP_S = 2.0**62 / 1e9  # the longest clip whose frame times fit int64 nanoseconds (with room to spare)
 SCHEMA = "BVH"
 TOPIC = "(bvh motion)"
 
@@ -169,10 +172,13 @@ def parse(text: str, path: Path) -> Clip:
                     raise ValueError("unbalanced '}'")
                 stack.pop()
             elif key == "OFFSET":
-                offsets[stack[-1]] = [float(v) for v in words[1:4]]
-                if len(words) < 4:
-                    raise ValueError("OFFSET needs three numbers")
+                offset = [float(v) for v in words[1:4]]
+                if len(offset) < 3 or not all(math.isfinite(v) for v in offset):
+                    raise ValueError(f"OFFSET needs three finite numbers, got {' '.join(words[1:4])!r}")
+                offsets[stack[-1]] = offset
             elif key == "CHANNELS":
+                if len(words) < 2 or not words[1].isdigit():
+                    raise ValueError(f"CHANNELS needs the number of channels first, got {' '.join(words[1:2])!r}")
                 count = int(words[1])
                 listed = words[2:2 + count]
                 if len(listed) != count or any(c[1:].lower() not in ("position", "rotation") or c[0].lower() not in _AXES
@@ -204,9 +210,19 @@ def _motion(text: str, path: Path, line: int) -> tuple[int, float, np.ndarray]:
     match = re.search(r"Frames:\s*(\d+)\s*Frame\s*Time:\s*(\S+)", text, flags=re.IGNORECASE)
     if match is None:
         raise RetargetError(f"{path}: line {line}: MOTION needs 'Frames: N' and 'Frame Time: seconds'")
-    frames, frame_time = int(match.group(1)), float(match.group(2))
+    frames = int(match.group(1))
+    try:
+        frame_time = float(match.group(2))
+    except ValueError:
+        frame_time = math.nan
     if not (math.isfinite(frame_time) and frame_time > 0):
-        raise RetargetError(f"{path}: Frame Time {match.group(2)} must be a positive number of seconds")
+        raise RetargetError(f"{path}: Frame Time {match.group(2)!r} must be a positive number of seconds")
+    # Frame k is at round(k * Frame Time) ns (int64): a time under 1 ns gives frames one time, and a
+    # clip longer than int64 nanoseconds (292 years) cannot be timed at all.
+    if frame_time < 1e-9 or max(frames - 1, 0) * frame_time > MAX_CLIP_S:
+        raise RetargetError(f"{path}: Frame Time {match.group(2)} s: {frames} frames would not have distinct "
+                            f"times in nanoseconds (give seconds per frame, 1e-9 or more, the clip at most "
+                            f"{MAX_CLIP_S:g} s long)")
     try:
         values = np.fromstring(text[match.end():], sep=" ")  # whitespace-separated text; a bad token raises
     except ValueError as exc:
