@@ -21,3 +21,24 @@ retarget_cli.logs.reader.xǁ_SkeletonStreamǁ_evidence__mutmut_37:
 retarget_cli.logs.reader.xǁ_SkeletonStreamǁ_evidence__mutmut_4:
   kind: equivalent
   why: "user_times holds Python ints of nanoseconds: np.asarray makes int64 with or without the dtype"
+retarget_cli.compare.x_dominance__mutmut_24:
+  kind: equivalent
+  why: "numpy reads a sort kind by its first letter, case-insensitively: 'STABLE' is 'stable'"
+retarget_cli.compare.x_dominance__mutmut_49:
+  kind: equivalent
+  why: "family_points returns labels, xs and ys of one length: p[1] (xs) is empty exactly when p[2] (ys) is"
+retarget_cli.replay.x_build_replay__mutmut_88:
+  kind: equivalent
+  why: "the empty example-pose arrays when there are no examples: zero rows either way, nothing reads their last axis"
+retarget_cli.replay.x_hold_gaps__mutmut_3:
+  kind: equivalent
+  why: "hold_gaps is given float joint angles (NaN marks a gap, so they are float already): dtype=float changes nothing"
+retarget_cli.replay.x_nearest_frames__mutmut_13:
+  kind: equivalent
+  why: "without the lower clip, a time before the first frame gets after = 0 and before = -1 (the last frame); the first frame is always nearer than the last for sorted frame times, so frame 0 is chosen as before"
+retarget_cli.study_stats.x_paired_comparison__mutmut_94:
+  kind: equivalent
+  why: "the extra candidate k = n//2 + 1 has coverage 1 - 2 F(n//2; n, 1/2) <= 0 below any level, so the loop breaks on it and keeps the previous k"
+retarget_cli.compare.x_sweep_grids__mutmut_81:
+  kind: equivalent
+  why: "correction sizes are float rad already (correction_sizes_of): np.asarray(sizes).tolist() gives the same floats with or without dtype=float"

@@ -13,13 +13,18 @@ import numpy as np
 import pytest
 
 from retarget_cli.compare import (
+    MATCH_TOLERANCE,
     ComparisonInput,
     LearnerSettings,
     MethodSpec,
     clamped_frames,
     compare_methods,
+    compare_session,
     far_grid,
+    fixed_width_metric,
     leave_one_out_errors,
+    match_width,
+    offset_targets,
     peak_acceleration,
 )
 
@@ -289,3 +294,47 @@ def test_metrics_json_carries_the_far_grid_and_each_method_by_name(case) -> None
     for m in result.metrics:
         assert by_kind[m.kind]["loo_error"] == m.loo_error and by_kind[m.kind]["far_change"] == m.far_change
         assert by_kind[m.kind]["clamped_frames"] == m.clamped_frames
+
+
+# ----------------------------------------------------------------------------- sweeps, rivals, summary
+
+
+@pytest.fixture(scope="module")
+def session(case):
+    """compare_session with given sweeps (out of order, one repeated), rivals, fronts and summary."""
+    return compare_session(case[0], W, C, widths=[16.0, 1.0, 4.0, 16.0], curvatures=[8.0, 0.5, 2.0])
+
+
+def test_compare_session_sweeps_exactly_the_widths_and_curvatures_it_is_given(session) -> None:
+    """--widths / --curvature lists: those values, sorted, once each; not the default log grids."""
+    assert session.grid.widths == (1.0, 4.0, 16.0) and session.grid.curvatures == (0.5, 2.0, 8.0)
+    swept = [m.spec for m in session.methods if not m.spec.role]
+    assert sorted(m.width for m in swept if m.kind == "fixed-width") == [1.0, 4.0, 16.0]
+    assert sorted(m.curvature for m in swept if m.kind == "fixed-curvature") == [0.5, 2.0, 8.0]
+
+
+def test_match_width_finds_the_same_width_searching_up_or_down(case) -> None:
+    """The bracket is found by doubling from below or halving from above; either way the bisection
+    ends within the tolerance of the target, at the same width (the metric grows with w here)."""
+    problem = case[0]
+    target = fixed_width_metric(problem, 3.0, "max_curvature", offset_targets(problem))
+    up = match_width(problem, "max_curvature", target, start=0.4)
+    down = match_width(problem, "max_curvature", target, start=40.0)
+    for found in (up, down):
+        assert found.width is not None
+        assert abs(found.achieved - target) <= MATCH_TOLERANCE * target
+    assert up.width == pytest.approx(3.0, rel=0.02) and down.width == pytest.approx(3.0, rel=0.02)
+
+
+def test_peak_acceleration_of_a_trajectory_with_no_defined_neighbourhood_is_zero() -> None:
+    """Every frame is a gap or next to one: no second difference is defined, so no acceleration."""
+    t = np.arange(5, dtype=np.int64) * DT_NS
+    Q = np.array([[0.0], [np.nan], [1.0], [np.nan], [0.0]])
+    assert peak_acceleration(Q, t) == 0.0
+
+
+def test_summary_states_each_fronts_advantage_as_the_front_computed_it(session) -> None:
+    won = [d for d in session.fronts if d.winner is not None and d.y == "visited_error"]
+    assert won, "the case must have a front with a winner"
+    for d in won:
+        assert f"its best visited error is {d.advantage:.3g} rad ({d.relative * 100:.0f} %)" in session.summary
