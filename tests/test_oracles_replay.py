@@ -185,3 +185,80 @@ def test_a_leading_gap_is_no_jump_and_slow_motion_has_its_peak() -> None:
     one = make_trajectory("final", np.zeros((1, 1)), np.zeros(1, dtype=np.int64), np.array([[-1.0, 1.0]]))
     events = speed_events(one, ("/j1",), 4.0)
     assert events.frames.size == 0 and events.texts == ()
+
+
+def test_a_speed_exactly_at_max_joint_speed_is_not_fast() -> None:
+    """``max_joint_speed`` is the fastest allowed speed: a step at exactly that speed is not a fast frame.
+
+    2 Hz frames (0.5 s, exact in binary) and steps of 0.25 rad (exact): 0.25 / 0.5 = 0.5 rad/s exactly.
+    """
+    times = np.arange(4, dtype=np.int64) * 500_000_000
+    Q = np.array([[0.0, 0.0], [0.25, -0.25], [0.5, -0.5], [1.0, -0.5]])  # last step: /j1 0.5 rad = 1 rad/s
+    plan = plan_replay(times, {"final": Q}, JOINTS, np.array([[-2.0, 2.0], [-2.0, 2.0]]), 0.5, "final")
+    assert plan.main.speed.tolist() == [[0.5, -0.5], [0.5, -0.5], [1.0, 0.0]]  # the premise: exact speeds
+    assert plan.summary.fast_frames == 1  # only the 1 rad/s step; the two at exactly 0.5 rad/s are allowed
+    assert plan.summary.fast_frames_after_gap == 0
+
+
+def test_speed_event_sentences_in_full() -> None:
+    """A run of fast tracked steps and a jump ending a tracking gap, their whole sentences by hand."""
+    from retarget_cli.replay import speed_events
+
+    times = np.arange(16, dtype=np.int64) * 100_000_000  # 10 Hz: 0.1 s steps
+    q = [0.0, 0.0, 0.0, 0.0, 0.5, 1.2, 1.7, 2.2, 2.2, 2.2, NAN, NAN, NAN, 3.0, 3.0, 3.0]
+    plan = plan_replay(times, {"final": np.array(q)[:, None]}, ("/j1",), np.array([[-10.0, 10.0]]), 4.0, "final")
+    events = speed_events(plan.main, ("/j1",), 4.0)
+    # Steps 3->4 .. 6->7 move 0.5, 0.7, 0.5, 0.5 rad in 0.1 s (5, 7, 5, 5 rad/s > 4): one run of 4 steps,
+    # shown at the frame its first fast step arrives at (4), with the run's peak 7 rad/s. Frames 10..12
+    # are a gap of 3 held at 2.2; the step 12 -> 13 snaps 0.8 rad, 8 rad/s, shown at frame 13.
+    assert events.frames.tolist() == [4, 13]
+    assert events.texts == (
+        "final: /j1 moves at 7.00 rad/s (max_joint_speed 4) over 4 frames",
+        "final: /j1 jumps at 8.00 rad/s (max_joint_speed 4) after a tracking gap of 3 frames: "
+        "the held pose snaps to the resumed one",
+    )
+
+
+def _planar_kinematics(Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A planar two-link arm (unit links, both joints about z): link frames' translations and xyzw
+    quaternions ``(K, 3, ...)``, base first, by trigonometry."""
+    a1, a12 = Q[:, 0], Q[:, 0] + Q[:, 1]
+    zero = np.zeros_like(a1)
+    elbow = np.stack([np.cos(a1), np.sin(a1), zero], axis=1)
+    tip = elbow + np.stack([np.cos(a12), np.sin(a12), zero], axis=1)
+    translations = np.stack([np.zeros_like(elbow), elbow, tip], axis=1)
+
+    def about_z(angle: np.ndarray) -> np.ndarray:
+        return np.stack([zero, zero, np.sin(angle / 2), np.cos(angle / 2)], axis=1)
+
+    quaternions = np.stack([about_z(zero), about_z(a1), about_z(a12)], axis=1)
+    return translations, quaternions
+
+
+def test_build_replay_draws_every_trajectory_by_default() -> None:
+    """``draw=None``: every trajectory gets link poses, those of its held and clamped commands."""
+    from retarget_cli.replay import build_replay
+
+    F = 5
+    times = np.arange(F, dtype=np.int64) * 100_000_000
+    X = np.linspace(0.0, 0.8, F)[:, None] * np.ones((1, 4))
+    X[2] = np.nan  # a gap in the operator's angles: both predictions hold frame 1
+    predictors = {  # (X, times) -> Q (F, 2)
+        "prior": lambda x, t: x[:, :2],
+        "final": lambda x, t: 2.0 * x[:, :2],  # 1.2 and 1.6 at frames 3, 4: clamped to (1.0, 0.5)
+    }
+    replay = build_replay(times, X, predictors, "final", JOINTS, LIMITS, 100.0, _planar_kinematics,
+                          notes=("a note",))
+    assert list(replay.poses) == ["final", "prior"]
+    for name, gain in (("final", 2.0), ("prior", 1.0)):
+        asked = gain * np.linspace(0.0, 0.8, F)
+        asked[2] = asked[1]  # held
+        commanded = np.stack([np.clip(asked, -1.0, 1.0), np.clip(asked, -0.5, 0.5)], axis=1)
+        translations, quaternions = replay.poses[name]
+        expected_t, expected_q = _planar_kinematics(commanded)
+        np.testing.assert_allclose(translations, expected_t, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(quaternions, expected_q, rtol=0, atol=1e-15)
+    # Only the named trajectories are drawn when ``draw`` is given.
+    only = build_replay(times, X, predictors, "final", JOINTS, LIMITS, 100.0, _planar_kinematics, draw=("prior",))
+    assert list(only.poses) == ["prior"]
+    assert replay.events[0] == (0, "INFO", "a note") and replay.examples.numbers.size == 0
