@@ -467,3 +467,55 @@ def test_a_held_continuous_joint_without_a_limit_element_is_held_at_zero(tmp_pat
     (tmp_path / "odd.urdf").write_text(text)
     robot = load_robot(load_robot_config(config_path))
     assert robot.notes == ("joint passive is not in arm_joints: held at 0",)
+
+
+def _synthetic_variant(tmp_path: Path, replacements: dict[str, str], joints: list[str] | None = None):
+    """The synthetic robot with some joints rewritten (``{joint name: its whole new <joint>}``)."""
+    config_path = _synthetic_config(tmp_path)
+    text = SYNTHETIC_URDF
+    for name, element in replacements.items():
+        text, count = re.subn(rf'<joint name="{name}".*?</joint>', element, text, flags=re.S)
+        assert count == 1, name
+    (tmp_path / "odd.urdf").write_text(text)
+    if joints is not None:
+        raw = yaml.safe_load(config_path.read_text())
+        raw["arm_joints"] = joints
+        raw["priors"]["natural"]["joints"] = {j: {"constant": 0.0} for j in joints}
+        config_path.write_text(yaml.safe_dump(raw))
+    return load_robot_config(config_path)
+
+
+def test_continuous_joints_with_a_limit_element_and_joints_without_one_are_unlimited(tmp_path):
+    """URDF: a continuous joint has no position limits even when it carries <limit lower upper> (only
+    effort and velocity apply); robot.py documents a joint without <limit> as [-inf, inf] too."""
+    yaw = ('<joint name="yaw" type="continuous"><parent link="base"/><child link="l1"/>'
+           '<origin xyz="0.1 0 0.2" rpy="0.1 0.2 0.3"/><axis xyz="0 0 1"/>'
+           '<limit lower="-1" upper="1" effort="10" velocity="2"/></joint>')
+    passive = ('<joint name="passive" type="continuous"><parent link="l3"/><child link="l4"/>'
+               '<origin xyz="0 0 0.1" rpy="0 0.3 0"/><axis xyz="1 0 0"/>'
+               '<limit lower="0.5" upper="1.0" effort="10" velocity="2"/></joint>')
+    roll = ('<joint name="roll" type="revolute"><parent link="l4"/><child link="l5"/>'
+            '<origin xyz="0 0 0.2" rpy="0 0 0"/><axis xyz="0.6 -0.8 1.7"/></joint>')
+    config = _synthetic_variant(tmp_path, {"yaw": yaw, "passive": passive, "roll": roll})
+    expected = [[-np.inf, np.inf], [-2.0, 2.0], [-0.2, 0.3], [-np.inf, np.inf]]  # yaw, pitch, slide, roll
+    assert joint_limits(config).tolist() == expected
+    robot = load_robot(config)
+    assert robot.limits.tolist() == expected
+    # The continuous joint the config does not drive is held at 0, not at its <limit>'s 0.5.
+    assert robot.notes == ("joint passive is not in arm_joints: held at 0",)
+
+
+def test_an_arm_joint_off_the_chain_lists_every_movable_chain_joint(tmp_path):
+    """A joint that exists but hangs off the base -> tip chain: the error lists the chain's movable
+    joints, base to tip (fixed joints left out), so the user can pick one."""
+    cam = ('<joint name="cam" type="revolute"><parent link="l2"/><child link="camera"/>'
+           '<origin xyz="0.05 0 0" rpy="0 1 0"/><axis xyz="0 0 1"/><limit lower="-1" upper="1"/></joint>')
+    config = _synthetic_variant(tmp_path, {"cam": cam}, joints=["yaw", "pitch", "cam", "roll"])
+    # By hand from SYNTHETIC_URDF: base -yaw- l1 -pitch- l2 -bolt(fixed)- mount -slide- l3 -passive- l4
+    # -roll- l5 -flange(fixed)- tip.
+    message = (f"{config.path}: arm joint 'cam' is not on the chain base -> tip; "
+               "valid joints: yaw, pitch, slide, passive, roll")
+    for load in (joint_limits, load_robot):
+        with pytest.raises(RetargetError) as caught:
+            load(config)
+        assert str(caught.value) == message
