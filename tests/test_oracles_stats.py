@@ -195,3 +195,52 @@ def test_paper_anova_df_verdicts() -> None:
     assert verdict((1, 20)).startswith("not a repeated-measures df")
     assert verdict((1, 5)) == "consistent"
     assert verdict((1, 12)) == "unexplained"
+
+
+@pytest.mark.parametrize("where", ["a", "b"])
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_paired_comparison_refuses_a_non_finite_metric_in_either_sample(where: str, bad: float) -> None:
+    from retarget_cli.study_stats import paired_comparison
+
+    a, b = np.array([0.1, 0.2, 0.3, 0.4]), np.array([0.2, 0.2, 0.1, 0.5])
+    (a if where == "a" else b)[2] = bad
+    with pytest.raises(ValueError, match="metrics must be finite"):
+        paired_comparison(a, b)
+
+
+def test_paired_comparison_names_the_methods_a_and_b_by_default() -> None:
+    from retarget_cli.study_stats import paired_comparison
+
+    result = paired_comparison(np.array([0.1, 0.3]), np.array([0.2, 0.2]))
+    assert (result.name_a, result.name_b) == ("a", "b")
+    named = paired_comparison(np.array([0.1, 0.3]), np.array([0.2, 0.2]), "new", "old")
+    assert (named.name_a, named.name_b) == ("new", "old")
+
+
+def test_paper_checks_sentences_in_full() -> None:
+    """Every row of paper_checks() for the paper's reported values (6 users, p = 0.019 with df 6,
+    d = +9.5, L = -8.31, margin 10, F(1,20)), the p-values recomputed here with scipy.
+
+    SE from the bound: (d - L) / t_q(df) with q = .975 for a two-sided 95% limit, .95 for a one-sided
+    bound; one-tailed p at the margin = P(T_df > (d + m) / SE).
+    """
+    from retarget_cli.study_stats import PaperCheck, paper_checks
+
+    def p(df: int, q: float) -> float:
+        se = (9.5 - (-8.31)) / stats.t.ppf(q, df)
+        return stats.t.sf((9.5 + 10.0) / se, df)
+
+    two_5, two_6, one_5 = p(5, 0.975), p(6, 0.975), p(5, 0.95)
+    assert round(two_5, 3) == 0.019 and round(two_6, 3) != 0.019 and round(one_5, 3) != 0.019
+    assert paper_checks() == (
+        PaperCheck("users", "6", "paired df = n - 1 = 5", "-"),
+        PaperCheck("non-inferiority p (margin 10 points)", "0.019 with df 6",
+                   f"{two_5:.4f} with df 5, {two_6:.4f} with df 6 (from d = +9.5, L = -8.31 two-sided)",
+                   "reproduces with df 5"),
+        PaperCheck("lower bound of the difference", "-8.31 points",
+                   f"as a one-sided 95% bound it would give p = {one_5:.4f} (df 5)",
+                   "it is the two-sided 95% interval's limit"),
+        PaperCheck("ANOVA degrees of freedom", "F(1,20)",
+                   "2x2 within-subjects with 6 users: F(1, 5); between-subjects with 24 scores: F(1, 20)",
+                   "not a repeated-measures df: that of a between-subjects ANOVA"),
+    )
