@@ -14,6 +14,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pytest
 from mcap.writer import Writer
 
 from retarget_cli.logs.reader import read_session
@@ -83,3 +84,32 @@ def test_frames_are_measured_from_their_first_message_with_the_window_edge_inclu
         frame_of[i] = k
         np.testing.assert_allclose(session.positions[k, names.index(joint)], _xyz(i), rtol=0, atol=1e-12)
     assert set(names) <= set(SKELETON_JOINTS)
+
+
+def test_a_log_without_a_skeleton_topic_says_what_was_looked_for_and_what_is_there(tmp_path: Path) -> None:
+    """No skeleton topic and none asked for (README "What it reads": topics are found by schema): the
+    one-line error names the skeleton schemas looked for and lists every topic with its schema and count."""
+    from retarget_cli.errors import RetargetError
+
+    path = tmp_path / "no_skeleton.mcap"
+    with open(path, "wb") as handle:
+        writer = Writer(handle)
+        writer.start()
+        joints = writer.register_channel("/joint_states", "json",
+                                         writer.register_schema("foxglove.JointStates", "jsonschema", b"{}"))
+        image = writer.register_channel("/camera/image", "json",
+                                        writer.register_schema("foxglove.CompressedImage", "jsonschema", b"{}"))
+        for k in range(3):
+            data = json.dumps({"timestamp": {"sec": 1, "nsec": k}, "joints": [{"name": "/j1", "position": 0.1 * k}]})
+            writer.add_message(joints, log_time=T0 + k * MS, publish_time=T0 + k * MS, data=data.encode())
+        writer.add_message(image, log_time=T0, publish_time=T0, data=b"{}")
+        writer.finish()
+    with pytest.raises(RetargetError) as caught:
+        read_session(path)
+    # The skeleton schemas of README "What it reads": Foxglove's FrameTransforms (and FrameTransform)
+    # and ROS 2's TFMessage and foxglove_msgs FrameTransforms.
+    assert str(caught.value) == (
+        f"{path}: no skeleton stream found: looked for a foxglove.FrameTransforms or foxglove.FrameTransform "
+        "or tf2_msgs/msg/TFMessage or foxglove_msgs/msg/FrameTransforms topic; "
+        "topics present: /joint_states (foxglove.JointStates, 3 messages), /camera/image (foxglove.CompressedImage, 1 messages)"
+    )
