@@ -42,3 +42,6 @@ retarget_cli.study_stats.x_paired_comparison__mutmut_94:
 retarget_cli.compare.x_sweep_grids__mutmut_81:
   kind: equivalent
   why: "correction sizes are float rad already (correction_sizes_of): np.asarray(sizes).tolist() gives the same floats with or without dtype=float"
+retarget_cli.replay.x_hold_gaps__mutmut_29:
+  kind: equivalent
+  why: "the next line replaces every negative last_valid (leading gap frames) with the first valid frame, so -1 and -2 give the same result; with no valid frame at all the function raises first"
