@@ -88,9 +88,17 @@ def run(per_module: int, seed: int, max_children: int) -> None:
         sys.exit(f"retarget_cli is installed ({installed}); run in a virtual environment with only its "
                  "dependencies: pip install -e '.[test,mutation]' && pip uninstall -y retarget_cli")
     generate()
-    chosen = sample(module_meta(), per_module, seed)
-    names = [name for names in chosen.values() for name in names]
-    print(f"running {len(names)} sampled mutants ({per_module} per module, seed {seed})", flush=True)
+    metas = module_meta()
+    chosen = sample(metas, per_module, seed)
+    # mutmut re-runs every mutant it is named, so name only those not yet killed: the unchecked and
+    # the survivors (which tests added since may kill now); a kill stands, tests are only added
+    names = [name for module, names in chosen.items() for name in names
+             if metas[module]["exit_code_by_key"].get(name) not in KILLED]
+    total = sum(map(len, chosen.values()))
+    print(f"running {len(names)} of {total} sampled mutants ({per_module} per module, seed {seed}); "
+          f"the other {total - len(names)} are killed already", flush=True)
+    if not names:
+        return
     subprocess.run(["mutmut", "run", "--max-children", str(max_children), *names], env=mutmut_env(), check=False)
 
 
