@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+import json
 from pathlib import Path
 
 import numpy as np
@@ -182,3 +184,196 @@ def test_an_unwritable_output_leaves_nothing(tmp_path: Path) -> None:
     with pytest.raises(RetargetError, match="does not exist"):
         save_model(tmp_path / "no" / "such" / "m.yaml", trained("online"), CONFIG, make_provenance(CONFIG, None))
     assert list(tmp_path.iterdir()) == []
+
+
+# ----------------------------------------------------------------------------- every key of the layout
+
+DELETE = object()  # table value: remove the key instead of setting it
+
+# (file variant, key path, wording of the type the loader expects): each key is both deleted and
+# given a value of the wrong type; the one-line message must be "<file>: '<full key path>' is missing"
+# or "... must be <wording>, got <type> <value>". Variants: "curvature" (the config's default,
+# online fixed curvature), "width" (online fixed width), "budget" (a budget dropped old terms: the
+# snapshot history is written in full), "full-step" (snapshot 2 written in full, as the writer does
+# when a snapshot is not a run of the history) and "model-prior" (a trained model as the prior).
+TYPED_KEYS = [
+    ("curvature", "robot", "a mapping"),
+    ("curvature", "robot.name", "a string"),
+    ("curvature", "robot.config", "a string"),
+    ("curvature", "robot.config_sha256", "a string"),
+    ("curvature", "robot.joint_names", "a list"),
+    ("curvature", "robot.inputs", "a list"),
+    ("curvature", "training", "a mapping"),
+    ("curvature", "prior", "a mapping"),
+    ("curvature", "prior.kind", "a string"),
+    ("curvature", "prior.name", "a string"),
+    ("curvature", "prior.joint_names", "a list"),
+    ("curvature", "prior.matrix", "a list"),
+    ("curvature", "prior.bias", "a list"),
+    ("curvature", "offset", "a mapping"),
+    ("curvature", "offset.policy", "a string"),
+    ("curvature", "offset.curvature", "a number"),
+    ("curvature", "offset.max_width", "a number"),
+    ("curvature", "offset.per_joint", "true or false"),
+    ("curvature", "offset.n_terms", "a number"),
+    ("curvature", "offset.centres", "a list"),
+    ("curvature", "offset.coefficients", "a list"),
+    ("curvature", "offset.widths", "a list"),
+    ("curvature", "offset.learning_rate", "a number"),
+    ("curvature", "offset.regularization", "a number"),
+    ("width", "offset.width", "a number"),
+    ("curvature", "examples", "a list"),
+    ("curvature", "examples[1].number", "a number"),
+    ("curvature", "examples[1].time_ns", "a number"),
+    ("curvature", "examples[1].t_s", "a number"),
+    ("curvature", "examples[1].frame", "a number"),
+    ("curvature", "examples[1].dropped", "true or false"),
+    ("curvature", "examples[1].x", "a list"),
+    ("curvature", "examples[1].targets", "a mapping"),
+    ("curvature", "snapshots.steps", "a list"),
+    ("curvature", "snapshots.steps[2].number", "a number"),
+    ("curvature", "snapshots.steps[2].time_ns", "a number"),
+    ("curvature", "snapshots.steps[2].first", "a number"),
+    ("curvature", "snapshots.steps[2].stop", "a number"),
+    ("curvature", "snapshots.steps[2].scale", "a number"),
+    ("budget", "snapshots.history.n_terms", "a number"),
+    ("budget", "snapshots.history.centres", "a list"),
+    ("budget", "snapshots.history.coefficients", "a list"),
+    ("budget", "snapshots.history.widths", "a list"),
+    ("full-step", "snapshots.steps[2].terms.n_terms", "a number"),
+    ("full-step", "snapshots.steps[2].terms.centres", "a list"),
+    ("full-step", "snapshots.steps[2].terms.coefficients", "a list"),
+    ("full-step", "snapshots.steps[2].terms.widths", "a list"),
+    ("model-prior", "prior.prior", "a mapping"),
+    ("model-prior", "prior.prior.kind", "a string"),
+    ("model-prior", "prior.prior.matrix", "a list"),
+    ("model-prior", "prior.offset", "a mapping"),
+    ("model-prior", "prior.offset.policy", "a string"),
+    ("model-prior", "prior.offset.n_terms", "a number"),
+    ("model-prior", "prior.offset.widths", "a list"),
+    ("model-prior", "prior.offset.learning_rate", "a number"),
+]
+_WRONG = {"a string": (7, "int 7")}  # any other wording: the text "seven"
+
+# (variant, key path, value or DELETE, the exact problem after "'<key path>' "; a report row is named
+# as a whole: "'report[0]' ...")
+SPECIAL_KEYS = [
+    ("curvature", "schema", DELETE, "is None, expected 'retarget.model' (is this a retarget model file?)"),
+    ("curvature", "schema", 7, "is 7, expected 'retarget.model' (is this a retarget model file?)"),
+    ("curvature", "version", DELETE, "is None; this tool reads version 1"),
+    ("curvature", "version", "1", "is '1'; this tool reads version 1"),
+    ("curvature", "robot.joint_names[2]", 5, "must be a joint name (text), got int 5"),
+    ("curvature", "robot.inputs", ["elbow"],
+     "is ['elbow']; this tool's inputs are ['shoulder_yaw', 'shoulder_pitch', 'upper_arm_twist', 'elbow']"),
+    ("curvature", "prior.kind", "spline", "is 'spline'; valid: linear, model"),
+    ("model-prior", "prior.prior.kind", "spline", "is 'spline'; valid: linear, model"),
+    ("curvature", "prior.joint_names[0]", 5, "must be a joint name (text), got int 5"),
+    ("curvature", "offset.policy", "splines", "is 'splines'; valid: fixed-width, fixed-curvature"),
+    ("curvature", "offset.n_terms", -1, "must be a whole number >= 0, got -1"),
+    ("curvature", "offset.n_terms", True, "must be a whole number >= 0, got True"),
+    ("curvature", "offset.learning_rate", float("inf"), "must be a finite number, got inf"),
+    ("curvature", "offset.min_width", "seven", "must be a number, got str 'seven'"),  # optional, but typed
+    ("curvature", "offset.budget", "seven", "must be a number, got str 'seven'"),
+    ("curvature", "examples[1]", 3, "must be a mapping"),
+    ("curvature", "examples[1].targets./j2", "up", "must be a number, got str 'up'"),
+    ("curvature", "examples[1].x", [1.0, 2.0], "has shape 2, expected 4"),
+    ("curvature", "snapshots.history", DELETE, "is missing"),
+    ("curvature", "snapshots.history", 7, "must be a mapping"),
+    ("curvature", "snapshots.steps", [], "is empty (the untrained snapshot 0 is always written)"),
+    ("curvature", "snapshots.steps[2]", "seven", "must be a mapping"),
+    ("curvature", "training.speed", 1.0, "is not a training setting; valid: budget, curvature, learning_rate, "
+     "max_width, min_width, mode, per_joint, policy, regularization, width"),
+    *[("curvature", f"training.{key}", "fast", "must be a number, got 'fast'")
+      for key in ("width", "curvature", "max_width", "min_width", "learning_rate", "regularization", "budget")],
+    ("curvature", "summary.max_curvature", "low", "must be a number, got str 'low'"),
+    ("curvature", "provenance.source_log", "run.mcap", "must be a mapping, got str 'run.mcap'"),
+    ("curvature", "report[0]", 3, "must be a mapping"),
+    ("curvature", "report[0].residual_before", DELETE, "is incomplete or not numeric ('residual_before')"),
+]
+
+
+def _layout_cases() -> list:
+    cases = []
+    for variant, key, wording in TYPED_KEYS:
+        value, shown = _WRONG.get(wording, ("seven", "str 'seven'"))
+        cases.append(pytest.param(variant, key, DELETE, f"'{key}' is missing", id=f"{variant}:{key}:missing"))
+        cases.append(pytest.param(variant, key, value, f"'{key}' must be {wording}, got {shown}",
+                                  id=f"{variant}:{key}:type"))
+    for variant, key, value, problem in SPECIAL_KEYS:
+        named = "report[0]" if key.startswith("report[0]") else key
+        cases.append(pytest.param(variant, key, value, f"'{named}' {problem}", id=f"{variant}:{key}:{problem[:24]}"))
+    return cases
+
+
+def _key_parts(key: str) -> list:
+    """'examples[1].targets./j2' -> ['examples', 1, 'targets', '/j2'] (joint names hold no dots)."""
+    parts: list = []
+    for piece in key.split("."):
+        name, *indices = piece.replace("]", "").split("[")
+        parts += ([name] if name else []) + [int(i) for i in indices]
+    return parts
+
+
+SMALL = examples_from_arrays(X[:4], TARGETS[:4], CONFIG.arm_joints)  # a small file: the table loads it 145 times
+
+
+def _written(tmp: Path, name: str, examples, prior, **settings) -> dict:
+    """A model file as ``save_model`` writes it, parsed."""
+    result = train(examples, prior, TrainingSettings.from_kernel_defaults(CONFIG.kernel, **settings),
+                   curvature_search=False)
+    save_model(tmp / f"{name}.yaml", result, CONFIG, make_provenance(CONFIG, None))
+    return yaml.safe_load((tmp / f"{name}.yaml").read_text())
+
+
+@pytest.fixture(scope="module")
+def layout_docs(tmp_path_factory) -> dict:
+    """The parsed model files of each variant, trained and written once for the whole table."""
+    tmp = tmp_path_factory.mktemp("layout")
+    docs = {"curvature": _written(tmp, "curvature", SMALL, UP),
+            "width": _written(tmp, "width", SMALL, UP, policy="fixed-width", width=5.0),
+            "budget": _written(tmp, "budget", SMALL, UP, budget=2, regularization=0.05)}
+    assert isinstance(docs["budget"]["snapshots"]["history"], dict)  # the premise of its rows
+    full = copy.deepcopy(docs["curvature"])
+    offset, step = full["offset"], full["snapshots"]["steps"][2]
+    assert (step["first"], step["stop"], step["scale"]) == (0, 2, 1.0)  # lambda = 0: offset[0:2] as it is
+    del step["first"], step["stop"], step["scale"]
+    step["terms"] = {"n_terms": 2, **{k: copy.deepcopy(offset[k][:2]) for k in ("centres", "coefficients", "widths")}}
+    docs["full-step"] = full
+    save_model(tmp / "first.yaml", train(SMALL, UP, TrainingSettings.from_kernel_defaults(CONFIG.kernel, mode="batch"),
+                                         curvature_search=False), CONFIG, make_provenance(CONFIG, None))
+    docs["model-prior"] = _written(tmp, "model-prior", SMALL, load_model(tmp / "first.yaml").as_prior())
+    return docs
+
+
+def _write_doc(path: Path, doc: dict) -> None:
+    """JSON is YAML and much faster to write than PyYAML's dumper (the table writes 145 files);
+    YAML for the one value JSON cannot spell (inf)."""
+    text = json.dumps(doc, allow_nan=False) if "inf" not in repr(doc) else yaml.safe_dump(doc, sort_keys=False)
+    path.write_text(text)
+
+
+@pytest.mark.parametrize("variant, key, value, message", _layout_cases())
+def test_every_key_of_the_layout_is_refused_by_its_full_path(layout_docs, tmp_path: Path, variant: str,
+                                                              key: str, value, message: str) -> None:
+    doc = copy.deepcopy(layout_docs[variant])
+    *parents, last = _key_parts(key)
+    container = doc
+    for part in parents:
+        container = container[part]
+    if value is DELETE:
+        del container[last]
+    else:
+        container[last] = value
+    path = tmp_path / "broken.yaml"
+    _write_doc(path, doc)
+    with pytest.raises(RetargetError) as err:
+        load_model(path)
+    assert str(err.value) == f"{path}: {message}"
+
+
+def test_the_layout_variants_load_unedited(layout_docs, tmp_path: Path) -> None:
+    """The table's premise: every variant is a readable model before its key is broken."""
+    for name, doc in layout_docs.items():
+        path = tmp_path / f"{name}.yaml"
+        _write_doc(path, doc)
+        load_model(path)

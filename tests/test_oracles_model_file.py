@@ -9,6 +9,9 @@ the budget is kept both in the file and in the loaded learner.
 
 from __future__ import annotations
 
+import hashlib
+import importlib.metadata
+import os
 from pathlib import Path
 
 import numpy as np
@@ -48,10 +51,12 @@ def _by_hand(doc: dict, P: np.ndarray) -> np.ndarray:
     return prior.T + k @ a
 
 
-def _norma(policy: str, value: float, eta: float = 1.0, lam: float = 0.0, budget: int | None = None):
-    """Plain NORMA (residual, decay, append; then the budget drops the oldest) over X, TARGETS."""
+def _norma(policy: str, value: float, eta: float = 1.0, lam: float = 0.0, budget: int | None = None,
+           upto: int | None = None):
+    """Plain NORMA (residual, decay, append; then the budget drops the oldest) over X, TARGETS
+    (the first ``upto`` examples only, if given)."""
     cs, As, ws = [], [], []
-    for x, q in zip(X, TARGETS):
+    for x, q in zip(X[:upto], TARGETS[:upto]):
         o = sum(a * np.exp(-0.5 * w * np.sum((x - c) ** 2)) for c, a, w in zip(cs, As, ws)) if cs else 0.0
         r = q - PRIOR.predict(x[None])[0] - o
         As = [(1 - eta * lam) * a for a in As]
@@ -128,3 +133,117 @@ def test_hand_edited_terms_change_the_loaded_function_as_documented(tmp_path: Pa
     doc.pop("snapshots", None)  # the snapshots describe the old terms: drop them for this edit
     path.write_text(yaml.safe_dump(doc, sort_keys=False))
     np.testing.assert_allclose(load_model(path).predict(PROBE), _by_hand(doc, PROBE), rtol=1e-12, atol=1e-14)
+
+
+def _kernel_sum(centres, coefficients, widths, P: np.ndarray) -> np.ndarray:
+    """sum_i a_i exp(-0.5 w_i |x - x_i|^2) at P, from plain lists (zero without terms)."""
+    c, a, w = (np.asarray(v, dtype=float) for v in (centres, coefficients, widths))
+    if c.size == 0:
+        return np.zeros((P.shape[0], 7))
+    return np.exp(-0.5 * w[None, :] * ((P[:, None, :] - c[None]) ** 2).sum(axis=2)) @ a
+
+
+def test_provenance_records_the_options_the_resolved_log_and_the_hashes(tmp_path: Path, monkeypatch) -> None:
+    """provenance: the tool and its version, the config's name, path and SHA-256, the log as given,
+    its absolute path with symlinks resolved and its SHA-256, and the options exactly as passed."""
+    (tmp_path / "logs").mkdir()
+    content = b"a session's bytes, hashed all the same"
+    (tmp_path / "logs" / "session.mcap").write_bytes(content)
+    (tmp_path / "link.mcap").symlink_to(tmp_path / "logs" / "session.mcap")
+    monkeypatch.chdir(tmp_path)
+    options = {"prior": "unnatural", "kernel": "fixed-width", "width": 5.0, "drop": [2]}
+    result = train(examples_from_arrays(X, TARGETS, CONFIG.arm_joints), PRIOR,
+                   TrainingSettings.from_kernel_defaults(CONFIG.kernel), curvature_search=False)
+    save_model(tmp_path / "model.yaml", result, CONFIG, make_provenance(CONFIG, "link.mcap", options))
+    prov = yaml.safe_load((tmp_path / "model.yaml").read_text())["provenance"]
+    assert prov["tool"] == "retarget " + importlib.metadata.version("retarget-cli")
+    assert prov["config"] == {"name": "herb", "path": str(CONFIG.path),
+                              "sha256": hashlib.sha256(Path(CONFIG.path).read_bytes()).hexdigest()}
+    assert prov["source_log"] == {"path": "link.mcap",
+                                  "absolute": os.path.realpath(tmp_path) + "/logs/session.mcap",
+                                  "sha256": hashlib.sha256(content).hexdigest()}
+    assert prov["options"] == options and prov["created"] is None
+    assert load_model(tmp_path / "model.yaml").source_log == "link.mcap"  # where replay looks for the session
+
+
+def test_snapshot_k_is_a_run_of_the_offset_times_the_decay_of_later_updates(tmp_path: Path) -> None:
+    """Compact snapshots (model_io's docstring): without a budget ``history`` is ``offset`` itself and
+    snapshot k is ``offset[0:k]`` with the decay of the 4 - k later updates undone: the final offset's
+    coefficients carry (1 - eta lambda)^(4 - k) more decay than snapshot k's, so its scale is the inverse."""
+    eta, lam = 0.8, 0.1
+    path, doc = _saved(tmp_path, policy="fixed-width", width=5.0, learning_rate=eta, regularization=lam)
+    snaps = doc["snapshots"]
+    assert snaps["history"] == "offset"
+    steps = snaps["steps"]
+    assert [(s["examples"], s["first"], s["stop"]) for s in steps] == [(k, 0, k) for k in range(5)]
+    np.testing.assert_allclose([s["scale"] for s in steps[1:]], [(1 - eta * lam) ** -(4 - k) for k in range(1, 5)],
+                               rtol=1e-12)  # snapshot 0 has no terms: its scale multiplies nothing
+    assert [s["number"] for s in steps] == [None, 0, 1, 2, 3]
+    assert [s["time_ns"] for s in steps] == [None] + [e["time_ns"] for e in doc["examples"]]
+    model = load_model(path)
+    offset = doc["offset"]
+    for k, s in enumerate(steps):
+        by_hand = _kernel_sum(offset["centres"][:k], np.asarray(offset["coefficients"][:k]) * s["scale"],
+                              offset["widths"][:k], PROBE)
+        centres, coefficients, widths = _norma("fixed-width", 5.0, eta=eta, lam=lam, upto=k)
+        np.testing.assert_allclose(by_hand, _kernel_sum(centres, coefficients, widths, PROBE), rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(model.snapshots.learners[k].predict(PROBE), by_hand, rtol=1e-12, atol=1e-15)
+
+
+def test_a_budget_writes_the_snapshot_history_in_full(tmp_path: Path) -> None:
+    """With a budget of 2 the offset keeps the newest 2 terms but the snapshots need all 4: ``history``
+    is then its own table, and snapshot k is ``history[max(0, k - 2):k]`` times its scale."""
+    eta, lam = 0.8, 0.1
+    path, doc = _saved(tmp_path, policy="fixed-width", width=5.0, learning_rate=eta, regularization=lam, budget=2)
+    history = doc["snapshots"]["history"]
+    assert isinstance(history, dict) and history["n_terms"] == 4
+    np.testing.assert_array_equal(history["centres"], X)  # every example, in time order
+    np.testing.assert_array_equal(doc["offset"]["centres"], X[2:])
+    steps = doc["snapshots"]["steps"]
+    assert [(s["first"], s["stop"]) for s in steps] == [(0, 0), (0, 1), (0, 2), (1, 3), (2, 4)]
+    model = load_model(path)
+    for k, s in enumerate(steps):
+        rows = slice(s["first"], s["stop"])
+        by_hand = _kernel_sum(history["centres"][rows], np.asarray(history["coefficients"][rows]) * s["scale"],
+                              history["widths"][rows], PROBE)
+        centres, coefficients, widths = _norma("fixed-width", 5.0, eta=eta, lam=lam, budget=2, upto=k)
+        np.testing.assert_allclose(by_hand, _kernel_sum(centres, coefficients, widths, PROBE), rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(model.snapshots.learners[k].predict(PROBE), by_hand, rtol=1e-12, atol=1e-15)
+
+
+def test_a_snapshot_written_in_full_is_read_from_its_own_terms(tmp_path: Path) -> None:
+    """A step may carry explicit ``terms`` instead of ``first/stop/scale`` (the writer's fallback):
+    the loader takes that snapshot's centres, coefficients and widths from there, the others unchanged."""
+    path, doc = _saved(tmp_path, policy="fixed-width", width=5.0)
+    step = doc["snapshots"]["steps"][2]
+    terms = {"n_terms": 1, "centres": [[3.2, 0.1, 0.0, 1.1]], "coefficients": [[0.1, -0.2, 0.0, 0.0, 0.0, 0.0, 0.3]],
+             "widths": [2.0]}
+    doc["snapshots"]["steps"][2] = {"examples": 2, "number": step["number"], "time_ns": step["time_ns"], "terms": terms}
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
+    model = load_model(path)
+    np.testing.assert_allclose(model.snapshots.learners[2].predict(PROBE),
+                               _kernel_sum(terms["centres"], terms["coefficients"], terms["widths"], PROBE),
+                               rtol=1e-12, atol=1e-15)
+    offset = doc["offset"]
+    np.testing.assert_allclose(model.snapshots.learners[3].predict(PROBE),
+                               _kernel_sum(offset["centres"][:3], offset["coefficients"][:3], offset["widths"][:3], PROBE),
+                               rtol=1e-12, atol=1e-15)
+
+
+def test_a_model_prior_without_a_recorded_source_reads_back_with_an_empty_source(tmp_path: Path) -> None:
+    """``prior.source``/``source_sha256`` of a model used as prior are optional: absent, they read as ""
+    (ModelPrior's documented default) and the prior still predicts as its own prior plus terms."""
+    first_path, first_doc = _saved(tmp_path, policy="fixed-width", width=5.0)
+    first = load_model(first_path)
+    second = train(examples_from_arrays(X, TARGETS, CONFIG.arm_joints), first.as_prior(),
+                   TrainingSettings.from_kernel_defaults(CONFIG.kernel), curvature_search=False)
+    path = tmp_path / "second.yaml"
+    save_model(path, second, CONFIG, make_provenance(CONFIG, None, {}))
+    doc = yaml.safe_load(path.read_text())
+    assert doc["prior"]["kind"] == "model" and doc["prior"]["source"] == str(first_path)
+    del doc["prior"]["source"], doc["prior"]["source_sha256"]
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
+    prior = load_model(path).prior
+    assert (prior.source, prior.source_sha256) == ("", "")
+    assert prior.describe()["source"] == "" and prior.describe()["source_sha256"] == ""
+    np.testing.assert_allclose(prior.predict(PROBE), _by_hand(first_doc, PROBE), rtol=1e-12, atol=1e-14)
