@@ -49,7 +49,12 @@ def test_conflict_reports_distance_delta_and_implied_curvature_at_its_thresholds
     assert flag.numbers["distance"] == 0.25 and flag.numbers["joint"] == "/b"
     assert flag.numbers["delta"] == pytest.approx(0.2, abs=1e-15)
     assert flag.numbers["implied_curvature"] == pytest.approx(6.4, rel=1e-12)
-    assert flag.numbers["bound"] == 2.0 and "3.2x the bound" in flag.reason
+    assert flag.numbers["bound"] == 2.0
+    assert flag.reason == ("example 11: 0.250 rad from example 10 but asks /b to differ by 0.20 rad: implied "
+                           "curvature 6.4 rad/rad^2, 3.2x the bound c=2")  # 6.4 / 2
+    # fixed width has no bound to compare with: the sentence ends at the implied curvature
+    assert _only(_audit(x, targets), "conflict").reason == (
+        "example 11: 0.250 rad from example 10 but asks /b to differ by 0.20 rad: implied curvature 6.4 rad/rad^2")
     # just beyond either threshold: no conflict
     assert not [f for f in _audit([[0, 0, 0, 0], [0.2501, 0, 0, 0]], targets) if f.kind == "conflict"]
     assert not [f for f in _audit(x, [[0, 0.5, 0, 0], [0, 0.3001, 0, 0]]) if f.kind == "conflict"]
@@ -61,13 +66,17 @@ def test_limits_flags_named_targets_outside_and_not_at_the_limit() -> None:
     flags = [f for f in _audit(FAR, targets, limits=limits) if f.kind == "limits"]
     assert [(f.example, f.numbers["joint"], f.numbers["target"]) for f in flags] == [(10, "/b", -0.6), (11, "/a", 1.2)]
     assert (flags[0].numbers["lower"], flags[0].numbers["upper"]) == (-0.5, 0.5)
+    assert [f.reason for f in flags] == ["example 10: target /b = -0.600 rad is outside its limits [-0.500, 0.500]",
+                                         "example 11: target /a = 1.200 rad is outside its limits [-1.000, 1.000]"]
 
 
 def test_unreachable_reports_the_miss_left_by_a_learning_rate_below_one() -> None:
     # From an empty learner the update stores a = eta * y: the function reaches eta * y, missing (1 - eta) |y|.
     y = np.array([0.0, 0.3, 0.0, -0.4])  # |y| = 0.5
     flags = _audit(FAR[:1], [y], learning_rate=0.5)
-    assert _only(flags, "unreachable").numbers["miss"] == pytest.approx(0.25, rel=1e-12)
+    flag = _only(flags, "unreachable")
+    assert flag.numbers["miss"] == pytest.approx(0.25, rel=1e-12)
+    assert flag.reason == "example 10: after the update f still misses the target by 0.250 rad (> 0.02)"
     # eta = 0.97: the miss is 0.015 <= 0.02, no flag
     assert not [f for f in _audit(FAR[:1], [y], learning_rate=0.97) if f.kind == "unreachable"]
 
@@ -79,6 +88,7 @@ def test_focus_side_effect_numbers_without_an_intended_mapping() -> None:
     assert flag.numbers["focus"] == {"/b": 0.5}
     assert flag.numbers["side"] == {"/d": 0.2}
     assert flag.numbers["focus_share"] == pytest.approx(0.25 / 0.30, rel=1e-12)
+    assert flag.reason == "example 10: corrects /b by +0.50 rad but also moves /d by +0.20 rad (> 0.15): is that intended?"
     # a broad correction (three joints needed to carry 75%) is not a focused one
     assert not [f for f in _audit(FAR[:1], [[0.3, 0.3, 0.3, 0.3]]) if f.kind == "side-effect"]
 
@@ -90,6 +100,7 @@ def test_worse_at_the_example_against_the_intended_pose() -> None:
     assert flag.numbers["error_before"] == pytest.approx(0.1, rel=1e-12)
     assert flag.numbers["error_after"] == pytest.approx(0.3, rel=1e-12)
     assert flag.numbers["where"] == "example"
+    assert flag.reason == "example 10: at its own pose it moves f away from the intended pose, error 0.100 -> 0.300 rad"
 
 
 def test_wide_reports_the_fraction_of_workspace_a_wide_kernel_moves() -> None:
@@ -107,6 +118,8 @@ def test_wide_reports_the_fraction_of_workspace_a_wide_kernel_moves() -> None:
     assert flag.numbers["fraction"] == 1.0
     assert flag.numbers["change_threshold"] == pytest.approx(0.2, rel=1e-12)
     assert flag.numbers["correction"] == pytest.approx(0.4, rel=1e-12)
+    assert flag.reason == ("example 10: it changes f by more than 0.200 rad (50% of its correction) at 100% of the "
+                           "visited frames (> 75%)")
 
 
 def test_bound_fires_when_three_terms_stack_at_one_pose() -> None:
@@ -119,6 +132,8 @@ def test_bound_fires_when_three_terms_stack_at_one_pose() -> None:
     assert [f.example for f in bound] == [12]
     assert bound[0].numbers["achieved_curvature"] == pytest.approx(6.0, rel=1e-6)
     assert bound[0].numbers["ratio"] == pytest.approx(3.0, rel=1e-6)
+    assert bound[0].reason == ("example 12: reaching its target needs curvature 6 rad/rad^2 near it, 3.00x the bound "
+                               "c=2 (> 2.5x)")
 
 
 def test_audit_training_passes_the_workspace_and_the_regularization() -> None:
@@ -144,3 +159,87 @@ def test_audit_training_passes_the_workspace_and_the_regularization() -> None:
     assert (0, "wide") in kinds and kinds[(0, "wide")].numbers["fraction"] == 1.0  # w = 0.05 reaches every frame
     o1 = 0.3 * np.exp(-0.5 * 0.05 * 0.3 ** 2)  # the first term at the second example, J2
     assert kinds[(1, "unreachable")].numbers["miss"] == pytest.approx(0.5 * o1, rel=1e-9)
+
+
+def test_side_effect_against_the_intended_pose_names_what_it_fixes_and_what_it_moves() -> None:
+    # Empty learner: f = 0 before and f = the target (0.3, 0.4, 0, 0) after (one term at its own centre).
+    # Intended offset (0.3, 0, 0, 0): /a's error 0.3 -> 0 (fixed, > 0.15/3), /b's 0 -> 0.4 (moved, > 0.15).
+    flags = _audit(FAR[:1], [[0.3, 0.4, 0.0, 0.0]], intended_x=np.array([[0.3, 0.0, 0.0, 0.0]]))
+    flag = _only(flags, "side-effect")
+    assert flag.numbers["side"] == {"/b": pytest.approx(0.4, rel=1e-12)}
+    assert flag.numbers["focus"] == {"/a": pytest.approx(0.3, rel=1e-12)}
+    assert flag.numbers["basis"] == "intended"
+    assert flag.reason == ("example 10: against the intended pose it fixes /a (0.30 -> 0.00) rad but moves "
+                           "/b (0.00 -> 0.40) rad away")
+
+
+def test_worse_in_the_region_it_changes_reports_its_frames_and_errors() -> None:
+    # One term of 0.4 rad on /b at the origin, w = 16: it changes f by 0.4 exp(-8 s^2) at distance s.
+    # Workspace: s = 0, 0.1, ..., 1.0 along the first angle, intended offset 0 there. The region is
+    # where the change exceeds wide_change = 0.05: s < sqrt(ln 8 / 8) = 0.51, the first 6 frames; the
+    # error there grows from 0 to the mean change. (Wide needs > 0.2 rad at 75%: only 3 of 11 frames.)
+    s = np.linspace(0.0, 1.0, 11)
+    workspace = np.column_stack([s, np.zeros((11, 3))])
+    change = 0.4 * np.exp(-8.0 * s ** 2)
+    assert (change[:6] > 0.05).all() and (change[6:] < 0.05).all()
+    after = float(change[:6].mean())
+    assert f"{after:.3f}" == "0.237"
+    flags = _audit([[0.0, 0, 0, 0]], [[0.0, 0.4, 0.0, 0.0]], workspace=workspace,
+                   workspace_intended=np.zeros((11, N)))
+    flag = _only(flags, "worse")
+    assert flag.numbers == {"error_before": 0.0, "error_after": pytest.approx(after, rel=1e-12), "frames": 6,
+                            "where": "region"}
+    assert flag.reason == ("example 10: where it changes f (6 visited frames), the error against the intended "
+                           "mapping grows from 0.000 to 0.237 rad")
+
+
+def test_a_workspace_of_one_frame_still_gets_the_workspace_checks() -> None:
+    # The one visited frame is the example's pose: the term (0, 0, 0.4, 0) changes f there by 0.4 rad,
+    # more than half its correction, at 1 of 1 frames (wide), and the error against an intended
+    # offset of 0 there grows from 0 to 0.4 rad (worse, region of 1 frame).
+    flags = _audit([[0.0, 0, 0, 0]], [[0.0, 0.0, 0.4, 0.0]], policy=FixedWidth(width=0.5),
+                   workspace=np.zeros((1, 4)), workspace_intended=np.zeros((1, N)))
+    assert _only(flags, "wide").numbers["fraction"] == 1.0
+    worse = _only(flags, "worse")
+    assert (worse.numbers["frames"], worse.numbers["where"]) == (1, "region")
+    assert worse.numbers["error_after"] == pytest.approx(0.4, rel=1e-12)
+
+
+def test_conflict_compares_only_the_joints_both_examples_name() -> None:
+    # 0.25 rad apart. Example 10 does not name /c; example 11 asks /c = 0.9: that is no conflict with
+    # example 10 (which asks nothing of /c), but /b's 0.5 against 0.2 is (0.3 >= 0.2), implied 2*0.3/0.0625.
+    x = [[0.0, 0, 0, 0], [0.25, 0, 0, 0]]
+    flag = _only(_audit(x, [[0.0, 0.5, np.nan, 0.0], [0.0, 0.2, 0.9, 0.0]]), "conflict")
+    assert (flag.numbers["joint"], flag.numbers["other"]) == ("/b", 10)
+    assert flag.numbers["delta"] == pytest.approx(0.3, rel=1e-12)
+    assert flag.numbers["implied_curvature"] == pytest.approx(9.6, rel=1e-12)
+    # examples naming disjoint joints never conflict, however different their values
+    disjoint = _audit(x, [[0.5, np.nan, np.nan, np.nan], [np.nan, np.nan, 0.9, np.nan]])
+    assert not [f for f in disjoint if f.kind == "conflict"]
+
+
+def test_audit_training_leaves_out_dropped_examples_and_undefined_poses() -> None:
+    """A dropped example (its arm angles defined) is not audited and does not shape the function the
+    others are judged against; neither is an example without arm angles."""
+    from retarget_cli.audit import audit_training
+    from retarget_cli.config import load_robot_config
+    from retarget_cli.priors import LinearPrior
+    from retarget_cli.retargeter import TrainingSettings, examples_from_arrays
+    from retarget_cli.robot import joint_limits
+
+    config = load_robot_config("herb")
+    prior = LinearPrior.from_config(config, "natural")
+    x = np.array([[np.pi, 0.5, 0.0, 1.0], [np.pi + 0.1, 0.5, 0.0, 1.0], [np.pi - 1.5, 0.5, 0.0, 1.0],
+                  [np.nan] * 4])
+    shift = np.zeros((4, 7))
+    shift[1, 1] = 3.0  # example 1, 0.1 rad from example 0, asks J2 3 rad higher: conflict, and J2 > 2.0 (limits)
+    targets = prior.predict(np.nan_to_num(x)) + shift
+    examples = examples_from_arrays(x, targets, config.arm_joints)
+    settings = TrainingSettings.from_kernel_defaults(config.kernel, policy="fixed-width", width=4.0)
+    limits = joint_limits(config)
+    everything = audit_training(examples.with_dropped([3]), prior, settings, limits)
+    assert everything.numbers == (0, 1, 2)
+    assert {f.kind for f in everything.flags if f.example == 1} >= {"conflict", "limits"}  # the premise
+    report = audit_training(examples.with_dropped([1]), prior, settings, limits)
+    assert report.numbers == (0, 2)  # 1 dropped, 3 without arm angles
+    assert report.flags == ()  # nothing left to flag: 0 and 2 are 1.5 rad apart and ask nothing
