@@ -7,6 +7,7 @@ definitions of the README read literally. Nothing is taken from ``retarget_cli.l
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -50,8 +51,8 @@ def kernel(X: np.ndarray, centres: np.ndarray, widths: np.ndarray) -> np.ndarray
     return np.exp(-0.5 * widths[None, :] * d2)
 
 
-def norma(x: np.ndarray, y: np.ndarray, policy: str) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """Terms (centres, coefficients, widths) after each example, eta = 1, lambda = 0.
+def norma(x: np.ndarray, y: np.ndarray, policy: str, width: float = W) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Terms (centres, coefficients, widths) after each example, eta = 1, lambda = 0 (fixed width ``width``).
 
     Unnamed joints (NaN) take the current offset as target (residual 0).
     """
@@ -60,7 +61,7 @@ def norma(x: np.ndarray, y: np.ndarray, policy: str) -> list[tuple[np.ndarray, n
     for xi, yi in zip(x, y):
         current = kernel(xi[None], centres, widths) @ coefs if len(widths) else np.zeros((1, N))
         r = np.where(np.isfinite(yi), yi - current[0], 0.0)
-        w = W if policy == "width" else min(C / np.linalg.norm(r), 1e4)
+        w = width if policy == "width" else min(C / np.linalg.norm(r), 1e4)
         centres, coefs, widths = np.vstack([centres, xi]), np.vstack([coefs, r]), np.append(widths, w)
         out.append((centres, coefs, widths))
     return out
@@ -338,3 +339,134 @@ def test_summary_states_each_fronts_advantage_as_the_front_computed_it(session) 
     assert won, "the case must have a front with a winner"
     for d in won:
         assert f"its best visited error is {d.advantage:.3g} rad ({d.relative * 100:.0f} %)" in session.summary
+
+def test_far_threshold_of_a_single_example_is_the_75th_percentile_of_its_distances(case) -> None:
+    problem, x, q, y, frames, intended, limits, result = case
+    ok = np.isfinite(frames).all(axis=1)
+    distances = np.linalg.norm(frames[ok] - x[0], axis=1)  # one example: its distance is the nearest
+    expected = float(np.quantile(distances, 0.75))
+    assert expected > 0.5
+    from retarget_cli.compare import far_threshold
+
+    assert far_threshold(frames, x[:1]) == pytest.approx(expected, rel=1e-12)
+    one = dataclasses.replace(problem, example_x=x[:1], example_targets=q[:1], example_indices=np.array([10]))
+    single = compare_methods(one, [MethodSpec("prior")])
+    assert single.far_distance == pytest.approx(expected, rel=1e-12)
+    assert (np.linalg.norm(frames[single.far_frames] - x[0], axis=1) > expected).all()
+
+
+def test_an_explicit_far_distance_is_the_far_grid_s_distance(case) -> None:
+    """--far-distance given: the far grid keeps the grid frames farther than it from every example,
+    whatever the default percentile would be."""
+    problem, x, q, y, frames, intended, limits, result = case
+    ok = np.isfinite(frames).all(axis=1)
+    nearest = np.array([min(np.linalg.norm(f - e) for e in x) for f in frames[ok]])
+    beyond = float(nearest.max()) + 0.1  # farther than any visited frame is from its nearest example
+    far = compare_methods(dataclasses.replace(problem, far_distance=beyond), [MethodSpec("fixed-width", width=W)])
+    assert far.far_distance == beyond and far.far_frames.size == 0
+    assert far.metrics[0].far_change is None and far.metrics[0].far_error is None
+    # Half the default distance: the grid frames between it and the default are kept too.
+    half = 0.5 * result.far_distance
+    near = compare_methods(dataclasses.replace(problem, far_distance=half), [MethodSpec("prior")])
+    distance = np.array([min(np.linalg.norm(frames[k] - e) for e in x) for k in near.far_frames])
+    assert near.far_distance == half and (distance > half).all()
+    assert ((distance > half) & (distance <= result.far_distance)).any()
+    assert set(result.far_frames) < set(near.far_frames)
+
+
+def _metrics(label: str, kind: str, visited: float, curvature: float, acceleration: float, role: str = "",
+             width: float | None = None, c: float | None = None):
+    from retarget_cli.compare import MethodMetrics
+
+    return MethodMetrics(label=label, kind=kind, width=width, curvature=c, loo_error=None, visited_error=visited,
+                         far_error=None, far_change=None, max_curvature=curvature, peak_acceleration=0.0,
+                         peak_offset_acceleration=acceleration, reach=(), clamped_frames=0, examples_needed=None,
+                         role=role)
+
+
+def test_the_summary_says_when_fixed_width_is_lower(case) -> None:
+    """Either family may win (summary_text's contract): here the matched-curvature rival has the lower
+    visited error (0.2 against 0.3: by 0.1 rad, 0.1/0.3 = 33 %), fixed curvature wins at matched
+    acceleration (0.3 against 0.4: 25 %), and fixed width dominates the front."""
+    from retarget_cli.compare import ComparisonResult, Dominance, summary_text
+
+    problem = case[0]
+    metrics = [
+        _metrics("fixed-curvature c=2", "fixed-curvature", 0.3, 2.5, 40.0, c=2.0),
+        _metrics("fixed-width w=3 (matched curvature)", "fixed-width", 0.2, 2.5, 55.0, "matched-curvature", 3.0),
+        _metrics("fixed-width w=5 (matched acceleration)", "fixed-width", 0.4, 3.5, 40.0, "matched-acceleration", 5.0),
+    ]
+    front = Dominance("visited_error", "max_curvature", {}, {"fixed-width": 3, "fixed-curvature": 1}, (1.0, 4.0),
+                      "fixed-width", 0.05, 0.2, 1.0, 0.0)
+    result = ComparisonResult(problem, [], metrics, np.zeros((0, N)), np.zeros(0, int), 0.0, {},
+                              headline={"fixed-curvature": metrics[0].label, "matched-curvature": metrics[1].label,
+                                        "matched-acceleration": metrics[2].label},
+                              fronts=[front])
+    assert summary_text(result) == (
+        "At matched achieved curvature (2.5 vs 2.5 rad/rad^2) fixed-curvature c=2 has visited error 0.3 rad "
+        "against 0.2 for fixed-width w=3: fixed width is lower by 0.1 rad (33 %); "
+        "at matched peak offset acceleration (40 vs 40 rad/s^2) fixed-curvature c=2 has visited error 0.3 rad "
+        "against 0.4 for fixed-width w=5: fixed curvature is lower by 0.1 rad (25 %); "
+        "on the front of visited error against achieved curvature fixed width dominates: within the same "
+        "achieved curvature (1-4 rad/rad^2) its best visited error is 0.05 rad (20 %) lower on average, lower at "
+        "100 % of budgets and never higher, and it holds 3 of the 4 points on the joint front.")
+    tie = dataclasses.replace(metrics[1], visited_error=0.3)
+    result.metrics, result.fronts = [metrics[0], tie], []
+    assert summary_text(result).startswith(
+        "At matched achieved curvature (2.5 vs 2.5 rad/rad^2) fixed-curvature c=2 has visited error 0.3 rad "
+        "against 0.3 for fixed-width w=3: neither is lower; no fixed width matches")
+
+
+def test_no_match_is_sought_for_a_target_that_is_zero_or_undefined(case) -> None:
+    """match_width returns at once (no training) when the target is not a finite number > 0 or the
+    start width is not > 0: a session without examples has no matched rivals."""
+    from retarget_cli.compare import Match, matched_rivals
+
+    problem = case[0]
+    assert match_width(problem, "max_curvature", 0.0, 4.0) == Match("max_curvature", 0.0, None, None, 0)
+    assert match_width(problem, "peak_offset_acceleration", -1.0, 4.0) == Match("peak_offset_acceleration", -1.0,
+                                                                                 None, None, 0)
+    assert match_width(problem, "max_curvature", 2.0, 0.0) == Match("max_curvature", 2.0, None, None, 0)
+    undefined = match_width(problem, "max_curvature", math.inf, 4.0)
+    assert (undefined.target, undefined.width, undefined.achieved, undefined.evaluations) == (math.inf, None, None, 0)
+    assert undefined.relative_error is None
+    empty = dataclasses.replace(problem, example_x=np.zeros((0, 4)), example_targets=np.zeros((0, N)),
+                                example_indices=np.zeros(0, int))
+    rivals = matched_rivals(empty, C)
+    assert rivals.matched_curvature == Match("max_curvature", 0.0, None, None, 0)
+    assert rivals.matched_acceleration == Match("peak_offset_acceleration", 0.0, None, None, 0)
+    assert rivals.first_kernel is None and rivals.specs() == []
+
+
+def test_the_matched_rivals_json_block_by_hand(case) -> None:
+    """Rivals.as_dict (compare-kernels --json 'rivals'): each key holds the documented quantity,
+    recomputed here with the test's own NORMA loop and second differences."""
+    from retarget_cli.compare import matched_rivals
+
+    problem, x, q, y, frames, intended, limits, result = case
+    d = matched_rivals(problem, C).as_dict()
+    assert set(d) == {"curvature", "reference_max_curvature", "reference_peak_offset_acceleration",
+                      "matched_curvature", "matched_acceleration", "first_kernel_width"}
+    assert d["curvature"] == C
+    assert d["first_kernel_width"] == float(f"{C / np.linalg.norm(y[0]):.4g}")  # c / |a_1|, 4 digits
+    reference = second_difference_peak(offset(norma(x, y, "curvature")[-1], frames))
+    assert d["reference_peak_offset_acceleration"] == pytest.approx(reference, rel=1e-6)
+    keys = {"metric", "target", "width", "achieved", "relative_error", "evaluations"}
+    acc, curv = d["matched_acceleration"], d["matched_curvature"]
+    assert set(acc) == keys and set(curv) == keys
+    assert acc["metric"] == "peak_offset_acceleration" and acc["target"] == d["reference_peak_offset_acceleration"]
+    assert acc["achieved"] == pytest.approx(second_difference_peak(offset(norma(x, y, "width", acc["width"])[-1], frames)),
+                                            rel=1e-6)
+    assert curv["metric"] == "max_curvature" and curv["target"] == d["reference_max_curvature"]
+    a = norma(x, y, "width", curv["width"])[-1][1]
+    assert curv["achieved"] >= np.abs(a).max() * curv["width"] * (1 - 1e-6)  # at least one term's own peak
+    for m in (acc, curv):
+        assert m["width"] == float(f"{m['width']:.4g}") and m["evaluations"] > 1
+        assert m["relative_error"] == pytest.approx(abs(m["achieved"] - m["target"]) / m["target"], rel=1e-12)
+        assert m["relative_error"] <= 0.02  # the contract
+
+
+def test_fixed_width_metric_names_the_valid_metrics(case) -> None:
+    with pytest.raises(ValueError) as err:
+        fixed_width_metric(case[0], W, "loo_error")
+    assert str(err.value) == "metric 'loo_error'; valid: max_curvature, peak_offset_acceleration"
