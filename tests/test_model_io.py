@@ -117,39 +117,6 @@ def test_floats_are_written_repr_exact() -> None:
     assert np.array_equal(written, targets)
 
 
-def _broken(tmp_path: Path, edit) -> Path:
-    doc = yaml.safe_load(dump_model(trained("online"), CONFIG, make_provenance(CONFIG, None)))
-    edit(doc)
-    path = tmp_path / "broken.yaml"
-    path.write_text(yaml.safe_dump(doc))
-    return path
-
-
-@pytest.mark.parametrize("edit, message", [
-    (lambda d: d.update(schema="something.else"), "'schema' is 'something.else', expected 'retarget.model'"),
-    (lambda d: d.update(version=2), "'version' is 2; this tool reads version 1"),
-    (lambda d: d.pop("offset"), "'offset' is missing"),
-    (lambda d: d["offset"].update(coefficients=d["offset"]["coefficients"][:-1]),
-     "'offset.coefficients' has shape 7x7, expected 8x7"),
-    (lambda d: d["offset"].update(policy="splines"), "'offset.policy' is 'splines'; valid: fixed-width, fixed-curvature"),
-    (lambda d: d["prior"].pop("matrix"), "'prior.matrix' is missing"),
-    (lambda d: d["examples"][0]["targets"].update({"/j9": 1.0}), "'examples[0].targets./j9' is not a robot joint"),
-    (lambda d: d["snapshots"]["steps"][3].update(stop=99), "'snapshots.steps[3].stop' range 0..99 is outside"),
-    (lambda d: d["training"].update(learning_rate="fast"), "'training.learning_rate' must be a number, got 'fast'"),
-    (lambda d: d["offset"].update(policy=3), "'offset.policy' must be a string, got int 3"),
-    (lambda d: d["examples"][0]["targets"].update({"/j1": "up"}), "'examples[0].targets./j1' must be a number, got str 'up'"),
-    (lambda d: d["prior"]["bias"].__setitem__(1, float("nan")), "'prior.bias' must hold finite numbers"),
-    (lambda d: d["summary"].update(max_curvature="low"), "'summary.max_curvature' must be a number"),
-    (lambda d: d["provenance"].update(source_log="run.mcap"), "'provenance.source_log' must be a mapping"),
-])
-def test_unreadable_models_are_refused_naming_the_key(tmp_path: Path, edit, message: str) -> None:
-    path = _broken(tmp_path, edit)
-    with pytest.raises(RetargetError) as err:
-        load_model(path)
-    assert str(err.value).startswith(f"{path}: ") and message in str(err.value)
-    assert "\n" not in str(err.value)
-
-
 def test_non_models_are_refused(tmp_path: Path) -> None:
     (tmp_path / "list.yaml").write_text("- 1\n- 2\n")
     (tmp_path / "binary.yaml").write_bytes(b"\x89PNG\x00\xff")
@@ -262,6 +229,8 @@ SPECIAL_KEYS = [
     ("curvature", "schema", 7, "is 7, expected 'retarget.model' (is this a retarget model file?)"),
     ("curvature", "version", DELETE, "is None; this tool reads version 1"),
     ("curvature", "version", "1", "is '1'; this tool reads version 1"),
+    ("curvature", "version", 2, "is 2; this tool reads version 1"),
+    ("curvature", "schema", "something.else", "is 'something.else', expected 'retarget.model' (is this a retarget model file?)"),
     ("curvature", "robot.joint_names[2]", 5, "must be a joint name (text), got int 5"),
     ("curvature", "robot.inputs", ["elbow"],
      "is ['elbow']; this tool's inputs are ['shoulder_yaw', 'shoulder_pitch', 'upper_arm_twist', 'elbow']"),
@@ -272,15 +241,19 @@ SPECIAL_KEYS = [
     ("curvature", "offset.n_terms", -1, "must be a whole number >= 0, got -1"),
     ("curvature", "offset.n_terms", True, "must be a whole number >= 0, got True"),
     ("curvature", "offset.learning_rate", float("inf"), "must be a finite number, got inf"),
+    ("curvature", "offset.coefficients", [[0.0] * 7], "has shape 1x7, expected 4x7"),
+    ("curvature", "prior.bias", [0.0, float("nan"), 0.0, 0.0, 0.0, 0.0, 0.0], "must hold finite numbers"),
     ("curvature", "offset.min_width", "seven", "must be a number, got str 'seven'"),  # optional, but typed
     ("curvature", "offset.budget", "seven", "must be a number, got str 'seven'"),
     ("curvature", "examples[1]", 3, "must be a mapping"),
     ("curvature", "examples[1].targets./j2", "up", "must be a number, got str 'up'"),
+    ("curvature", "examples[0].targets./j9", 1.0, "is not a robot joint; valid: /j1, /j2, /j3, /j4, /j5, /j6, /j7"),
     ("curvature", "examples[1].x", [1.0, 2.0], "has shape 2, expected 4"),
     ("curvature", "snapshots.history", DELETE, "is missing"),
     ("curvature", "snapshots.history", 7, "must be a mapping"),
     ("curvature", "snapshots.steps", [], "is empty (the untrained snapshot 0 is always written)"),
     ("curvature", "snapshots.steps[2]", "seven", "must be a mapping"),
+    ("curvature", "snapshots.steps[3].stop", 99, "range 0..99 is outside the 4 history terms"),
     ("curvature", "training.speed", 1.0, "is not a training setting; valid: budget, curvature, learning_rate, "
      "max_width, min_width, mode, per_joint, policy, regularization, width"),
     *[("curvature", f"training.{key}", "fast", "must be a number, got 'fast'")
@@ -314,7 +287,7 @@ def _key_parts(key: str) -> list:
     return parts
 
 
-SMALL = examples_from_arrays(X[:4], TARGETS[:4], CONFIG.arm_joints)  # a small file: the table loads it 145 times
+SMALL = examples_from_arrays(X[:4], TARGETS[:4], CONFIG.arm_joints)  # a small file: the table loads it 150 times
 
 
 def _written(tmp: Path, name: str, examples, prior, **settings) -> dict:
@@ -346,9 +319,12 @@ def layout_docs(tmp_path_factory) -> dict:
 
 
 def _write_doc(path: Path, doc: dict) -> None:
-    """JSON is YAML and much faster to write than PyYAML's dumper (the table writes 145 files);
-    YAML for the one value JSON cannot spell (inf)."""
-    text = json.dumps(doc, allow_nan=False) if "inf" not in repr(doc) else yaml.safe_dump(doc, sort_keys=False)
+    """JSON is YAML and much faster to write than PyYAML's dumper (the table writes 150 files);
+    YAML for the values JSON cannot spell (inf, nan)."""
+    try:
+        text = json.dumps(doc, allow_nan=False)
+    except ValueError:
+        text = yaml.safe_dump(doc, sort_keys=False)
     path.write_text(text)
 
 
