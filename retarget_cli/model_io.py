@@ -436,6 +436,11 @@ def _read_settings(r: _Reader, raw: dict[str, Any]) -> TrainingSettings:
     unknown = sorted(set(raw) - fields)
     if unknown:
         raise r.fail(f"training.{unknown[0]}", f"is not a training setting; valid: {', '.join(sorted(fields))}")
+    # save_model writes every setting (None where unset); a missing one would take TrainingSettings'
+    # default and disagree with the learner the file holds (a fixed width read back as fixed curvature)
+    missing = sorted(fields - set(raw))
+    if missing:
+        raise r.fail(f"training.{missing[0]}", "is missing")
     numeric = ("width", "curvature", "max_width", "min_width", "learning_rate", "regularization", "budget")
     for key in numeric:
         value = raw.get(key)

@@ -258,6 +258,10 @@ SPECIAL_KEYS = [
      "max_width, min_width, mode, per_joint, policy, regularization, width"),
     *[("curvature", f"training.{key}", "fast", "must be a number, got 'fast'")
       for key in ("width", "curvature", "max_width", "min_width", "learning_rate", "regularization", "budget")],
+    # every setting is written (None where unset), so a missing one is refused, not defaulted
+    *[("width", f"training.{key}", DELETE, "is missing")
+      for key in ("mode", "policy", "width", "curvature", "max_width", "min_width", "per_joint", "learning_rate",
+                  "regularization", "budget")],
     ("curvature", "summary.max_curvature", "low", "must be a number, got str 'low'"),
     ("curvature", "provenance.source_log", "run.mcap", "must be a mapping, got str 'run.mcap'"),
     ("curvature", "report[0]", 3, "must be a mapping"),
