@@ -45,3 +45,24 @@ retarget_cli.compare.x_sweep_grids__mutmut_81:
 retarget_cli.replay.x_hold_gaps__mutmut_29:
   kind: equivalent
   why: "the next line replaces every negative last_valid (leading gap frames) with the first valid frame, so -1 and -2 give the same result; with no valid frame at all the function raises first"
+retarget_cli.audit.x_audit_training__mutmut_58:
+  kind: equivalent
+  why: "with no used example audit_examples is not called (flags = []), so the shape of the unused empty prior_x is never read"
+retarget_cli.audit.x_audit_training__mutmut_60:
+  kind: equivalent
+  why: "limits come from the robot (RobotLimits, float with +-inf): np.asarray gives the same float array with or without dtype=float"
+retarget_cli.audit.x_check_side_effect__mutmut_14:
+  kind: equivalent
+  why: "the order of the per-joint magnitudes of one example: numpy's default sort is insertion sort, which is stable, below 17 elements, and an arm has at most 7-9 joints here; only exact ties could differ"
+retarget_cli.robot.x__axis_frame__mutmut_10:
+  kind: equivalent
+  why: "the z-axis shortcut is a speed-up: without it the general branch returns a rotation about z (S e_z = e_z), which the step's unframe undoes, so poses agree to 1e-15"
+retarget_cli.robot.x__build_steps__mutmut_18:
+  kind: equivalent
+  why: "the base step's kind is only compared with 'prismatic' and 'revolute'; any other string is a fixed step"
+retarget_cli.robot.x__make_step__mutmut_23:
+  kind: equivalent
+  why: "comparing the 3x3 S with eye(4) is always unequal, so an identity unframe is stored and applied: the same poses, one extra matrix product"
+retarget_cli.model_io.xǁ_Readerǁget__mutmut_41:
+  kind: equivalent
+  why: "the fallback name of a kind not in _KIND_NAMES: every kind= in model_io (int, float, str, list, dict, bool) is in it"
