@@ -82,7 +82,7 @@ def installed_copy() -> str | None:
     return found.stdout.strip() if found.returncode == 0 else None
 
 
-def run(per_module: int, seed: int, max_children: int) -> None:
+def run(per_module: int, seed: int, max_children: int, all_survivors: bool = False) -> None:
     installed = installed_copy()
     if installed:
         sys.exit(f"retarget_cli is installed ({installed}); run in a virtual environment with only its "
@@ -90,13 +90,16 @@ def run(per_module: int, seed: int, max_children: int) -> None:
     generate()
     metas = module_meta()
     chosen = sample(metas, per_module, seed)
-    # mutmut re-runs every mutant it is named, so name only those not yet killed: the unchecked and
-    # the survivors (which tests added since may kill now); a kill stands, tests are only added
+    # mutmut re-runs every mutant it is named, so name only the unchecked and the open survivors
+    # (which tests added since may kill now): a kill stands (tests are only added), and a survivor
+    # read as equivalent survives any test by definition (pass --all-survivors to re-judge those too)
+    equivalent = {name for name, note in load_survivors().items() if note.get("kind") == "equivalent"}
     names = [name for module, names in chosen.items() for name in names
-             if metas[module]["exit_code_by_key"].get(name) not in KILLED]
+             if metas[module]["exit_code_by_key"].get(name) not in KILLED
+             and (all_survivors or name not in equivalent)]
     total = sum(map(len, chosen.values()))
     print(f"running {len(names)} of {total} sampled mutants ({per_module} per module, seed {seed}); "
-          f"the other {total - len(names)} are killed already", flush=True)
+          f"the others are killed already{'' if all_survivors else ' or read as equivalent'}", flush=True)
     if not names:
         return
     subprocess.run(["mutmut", "run", "--max-children", str(max_children), *names], env=mutmut_env(), check=False)
@@ -190,11 +193,13 @@ def main() -> None:
     parser.add_argument("--per-module", type=int, default=40)
     parser.add_argument("--seed", type=int, default=14)
     parser.add_argument("--max-children", type=int, default=2)
+    parser.add_argument("--all-survivors", action="store_true",
+                        help="run: re-judge the survivors read as equivalent too")
     args = parser.parse_args()
     if not (ROOT / "pyproject.toml").exists():
         sys.exit("run from the project root")
     if args.action == "run":
-        run(args.per_module, args.seed, args.max_children)
+        run(args.per_module, args.seed, args.max_children, args.all_survivors)
     else:
         report(args.per_module, args.seed)
 
