@@ -19,8 +19,9 @@ Invariants and conventions
   newest example exactly.
 - ``FixedCurvature``: ``w = c / ||a||_2`` (vector mode) or ``w_d = c / |a_d|`` (per joint), so the
   second derivative of a lone term at its centre is ``-a*w``, of magnitude ``c`` (every joint is at
-  most ``c`` in vector mode). Tiny corrections: ``w`` is capped at ``max_width`` (the term's
-  curvature is then ``|a|*max_width < c``, reported as ``capped``). A ZERO residual still appends a
+  most ``c`` in vector mode). Tiny corrections: ``w`` is capped at ``max_width`` when
+  ``|a| <= c/max_width`` (the term's curvature is then ``|a|*max_width <= c``, reported as ``capped``;
+  at equality the two widths agree and the report still says ``capped``). A ZERO residual still appends a
   term, with zero coefficient and the capped width: one term per example keeps examples and terms
   aligned (the model file and ``--drop`` rely on it) and it contributes exactly nothing. Huge
   corrections get tiny widths, floored at the smallest normal float so ``sigma`` stays finite; an

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -11,6 +12,7 @@ from retarget_cli.errors import RetargetError
 from retarget_cli.learner import (
     FixedCurvature,
     FixedWidth,
+    LearnerParameterError,
     OffsetLearner,
     curvature_report,
     hessians,
@@ -216,6 +218,24 @@ def test_zero_tiny_and_huge_residuals_never_give_nan_or_inf(per_joint: bool) -> 
     assert math.isfinite(curvature_report(learner).value)
 
 
+def test_a_correction_exactly_at_the_cap_gets_max_width_and_is_reported_capped() -> None:
+    # |a| * max_width == c exactly (binary-exact numbers): the bound rule's width c/|a| equals the cap.
+    # The cap applies when |a| <= c / max_width (its definition; batch and per-joint modes use the same
+    # inclusive test), so the width is max_width, the term's curvature is c, and the report says capped.
+    # Vector mode, one output: |a| = 0.5, max_width = 4, c = 2.
+    report = OffsetLearner(FixedCurvature(2.0, max_width=4.0)).update(np.zeros(2), [0.5])
+    assert (report.width, report.capped, report.floored, report.curvature) == (4.0, True, False, 2.0)
+    # two outputs: ||(0.375, -0.5)|| = 0.625 exactly (a 3-4-5 triangle), max_width = 2, c = 1.25
+    assert 0.375**2 + 0.5**2 == 0.625**2 and 0.625 * 2.0 == 1.25
+    report = OffsetLearner(FixedCurvature(1.25, max_width=2.0)).update(np.zeros(2), [0.375, -0.5])
+    assert (report.width, report.capped, report.floored) == (2.0, True, False)
+    # the same example in per-joint mode (each joint its own scalar rule) and in a batch fit say the same
+    per_joint = OffsetLearner(FixedCurvature(2.0, max_width=4.0, per_joint=True)).update(np.zeros(2), [0.5])
+    assert per_joint.capped and np.asarray(per_joint.width).tolist() == [4.0]
+    batch = OffsetLearner.fit_batch(np.zeros((1, 2)), np.array([[0.5]]), FixedCurvature(2.0, max_width=4.0))
+    assert batch.fit_info.n_capped == 1 and batch.widths.tolist() == [4.0]
+
+
 @pytest.mark.parametrize("per_joint", [False, True])
 def test_curvature_of_extremely_narrow_terms_is_measured_not_nan(per_joint: bool) -> None:
     # Widths beyond 1e154 (a user's --width, or max_width in a config) square to inf: the measured
@@ -236,6 +256,20 @@ def test_min_width_floor_reports_that_it_breaks_the_bound() -> None:
     report = learner.update(np.zeros(4), [5.0])  # c/|a| = 0.4 < floor
     assert report.floored and report.width == 1.0 and report.curvature == pytest.approx(5.0)
     assert not learner.update(np.ones(4) * 9, [0.5]).floored
+
+
+@pytest.mark.parametrize("given", [10000, np.int64(10000), "1e4"])
+def test_max_width_is_kept_as_the_float_it_was_validated_as(given) -> None:
+    """A max_width given as an int (YAML's `10000`), a numpy integer or a numeric string (YAML 1.1 reads
+    `1e4` as a string) is the float 1e4 afterwards: read back, in to_dict (what JSON and YAML print)
+    and where it caps the width of a zero correction."""
+    policy = FixedCurvature(2.0, max_width=given)
+    assert type(policy.max_width) is float and policy.max_width == 1e4
+    assert json.dumps(policy.to_dict()) == (
+        '{"policy": "fixed-curvature", "curvature": 2.0, "max_width": 10000.0, "min_width": null, "per_joint": false}'
+    )
+    report = OffsetLearner(policy).update(np.zeros(2), [0.0])
+    assert (report.width, report.capped) == (1e4, True)
 
 
 @pytest.mark.parametrize(
@@ -272,6 +306,30 @@ def test_dimension_mismatch_is_refused() -> None:
         learner.update(np.zeros(3), np.zeros(7))
     with pytest.raises(RetargetError, match=r"X must have shape \(n, 4\)"):
         learner.predict(np.zeros((5, 3)))
+
+
+@pytest.mark.parametrize("width", [1, 3, 5])
+def test_curvature_points_of_the_wrong_width_are_refused_by_their_shape(width: int) -> None:
+    """2-D points whose rows are not n_inputs long (a width-1 column would broadcast silently against
+    4-D centres) are refused with the documented one-line error, by every function that takes points."""
+    learner = OffsetLearner(FixedCurvature(C))
+    learner.update(np.zeros(4), [0.3, -0.2])
+    points = np.zeros((2, width))
+    message = f"points must have shape (p, 4) (got (2, {width}))"
+    for call in (lambda: hessians(learner, points), lambda: second_derivatives(learner, points, np.eye(4)),
+                 lambda: curvature_report(learner, points)):
+        with pytest.raises(LearnerParameterError) as info:
+            call()
+        assert str(info.value) == message
+
+
+@pytest.mark.parametrize("rows", [1, 2, 4])
+def test_from_terms_refuses_coefficients_with_the_wrong_number_of_rows(rows: int) -> None:
+    """One coefficient row per centre: 1 row would broadcast silently over 3 centres, 2 or 4 would not fit."""
+    centres, widths = np.zeros((3, 4)), np.ones(3)
+    with pytest.raises(LearnerParameterError) as info:
+        OffsetLearner.from_terms(centres, np.ones((rows, 2)), widths, FixedWidth(1.0))
+    assert str(info.value) == f"coefficients must have shape (3, d_out) (got ({rows}, 2))"
 
 
 def test_budget_keeps_the_newest_terms() -> None:
@@ -316,6 +374,25 @@ def test_large_batches_equal_exact_evaluation_and_keep_nan_rows() -> None:
         np.testing.assert_allclose(fast[:17], exact[:17], atol=1e-12)
         np.testing.assert_allclose(fast[18:200], exact[18:], atol=1e-12)
         assert np.isnan(fast[17]).all() and np.isfinite(np.delete(fast, 17, axis=0)).all()
+
+
+def test_large_batches_far_from_the_origin_in_one_coordinate_keep_the_promised_accuracy() -> None:
+    """predict's docstring: the GEMM path's error is ~ eps * w * spread^2, spread measured about the
+    centres' mean, so it does not grow with the distance from the origin. Centres and frames around
+    (1000, 0, 0, 0) (one angle far from the others, as HERB's J1 sits near pi, here exaggerated),
+    against a direct float64 sum of the Gaussian terms."""
+    rng = _rng(10)
+    w, shift = 4.0, np.array([1000.0, 0.0, 0.0, 0.0])
+    centres = rng.uniform(-1, 1, (30, 4)) + shift
+    coefficients = rng.normal(size=(30, 7)) * 0.3
+    X = rng.uniform(-1.2, 1.2, (200, 4)) + shift  # > 64 rows: the GEMM path
+    learner = OffsetLearner.from_terms(centres, coefficients, np.full(30, w), FixedWidth(w))
+    diff = X[:, None, :] - centres[None, :, :]  # exact differences of nearby numbers
+    direct = np.exp(-0.5 * w * (diff**2).sum(axis=2)) @ coefficients
+    spread2 = np.max(((np.vstack([X, centres]) - centres.mean(axis=0)) ** 2).sum(axis=1))  # <= 4 * 1.2^2
+    tolerance = np.finfo(float).eps * w * spread2 * np.abs(coefficients).sum(axis=0)  # per joint
+    assert (tolerance < 2e-13).all()
+    assert (np.abs(learner.predict(X) - direct) <= tolerance).all()
 
 
 # ------------------------------------------------------------------------------------------ batch

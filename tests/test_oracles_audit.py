@@ -243,3 +243,84 @@ def test_audit_training_leaves_out_dropped_examples_and_undefined_poses() -> Non
     report = audit_training(examples.with_dropped([1]), prior, settings, limits)
     assert report.numbers == (0, 2)  # 1 dropped, 3 without arm angles
     assert report.flags == ()  # nothing left to flag: 0 and 2 are 1.5 rad apart and ask nothing
+
+
+@pytest.mark.parametrize("t, flagged", [(0.2, False), (0.24, False), (0.26, True), (0.3, True)])
+def test_worse_in_the_region_needs_the_error_to_grow_by_more_than_the_margin(t: float, flagged: bool) -> None:
+    # One visited frame, at the example's pose, where the intended offset is (0, -1, 0, 0): before the
+    # example f = 0 there (error 1), after it f = its target (0, t, 0, 0) (error 1 + t). The error grows
+    # by t > worse_region_min = 0.05 every time, but 'worse' needs more than worse_margin = 25% too:
+    # 1 + t <= 1.25 is quiet, 1 + t > 1.25 is flagged.
+    flags = _audit([[0.0, 0, 0, 0]], [[0.0, t, 0.0, 0.0]], workspace=np.zeros((1, 4)),
+                   workspace_intended=np.array([[0.0, -1.0, 0.0, 0.0]]))
+    worse = [f for f in flags if f.kind == "worse"]
+    if not flagged:
+        assert worse == []
+        return
+    assert len(worse) == 1 and worse[0].numbers == {
+        "error_before": 1.0, "error_after": pytest.approx(1.0 + t, rel=1e-12), "frames": 1, "where": "region"}
+
+
+def _herb_one_example(shift: dict[int, float]):
+    """HERB's natural prior and one example at (pi, 0.5, 0, 1) asking the prior plus ``shift`` (joint: rad)."""
+    from retarget_cli.config import load_robot_config
+    from retarget_cli.priors import LinearPrior
+    from retarget_cli.retargeter import examples_from_arrays
+    from retarget_cli.robot import joint_limits
+
+    config = load_robot_config("herb")
+    prior = LinearPrior.from_config(config, "natural")
+    x = np.array([[np.pi, 0.5, 0.0, 1.0]])
+    offset = np.zeros((1, 7))
+    for joint, value in shift.items():
+        offset[0, joint] = value
+    examples = examples_from_arrays(x, prior.predict(x) + offset, config.arm_joints)
+    return config, prior, x, examples, joint_limits(config)
+
+
+def test_audit_training_checks_the_region_against_the_sessions_intended_poses() -> None:
+    """Through audit_training, the frames' intended poses reach the region check: the session's
+    intended mapping is the prior itself, and one example lifts J2 0.4 rad above it. As in
+    test_worse_in_the_region_it_changes_reports_its_frames_and_errors (w = 16, frames s = 0..1 rad
+    from the example along the first angle): the region is the first 6 frames, error 0 -> mean change."""
+    from retarget_cli.audit import audit_training
+    from retarget_cli.retargeter import TrainingSettings
+
+    config, prior, x, examples, limits = _herb_one_example({1: 0.4})
+    s = np.linspace(0.0, 1.0, 11)
+    frames = x + np.column_stack([s, np.zeros((11, 3))])
+    after = float((0.4 * np.exp(-8.0 * s[:6] ** 2)).mean())
+    settings = TrainingSettings.from_kernel_defaults(config.kernel, policy="fixed-width", width=16.0)
+    report = audit_training(examples, prior, settings, limits, frames_x=frames, intended=prior.predict(frames))
+    assert [(f.example, f.kind) for f in report.flags] == [(0, "worse")]
+    assert report.flags[0].numbers == {"error_before": pytest.approx(0.0, abs=1e-12),
+                                       "error_after": pytest.approx(after, rel=1e-9), "frames": 6, "where": "region"}
+    # without the intended poses there is nothing to be worse against (and 3 of 11 frames is not wide)
+    assert audit_training(examples, prior, settings, limits, frames_x=frames).flags == ()
+
+
+def test_a_session_of_one_example_gets_the_checks_against_its_intended_pose() -> None:
+    """One example, labelled on frame 3 of a session with an intended stream. Intended there: the prior
+    plus 0.3 rad on J2. The example asks J2 +0.3 (right) and J4 +0.4 (wrong). From the empty learner f
+    goes from 0 to the example's offset at its pose: J2's error 0.3 -> 0 (fixed), J4's 0 -> 0.4 (moved
+    away, > 0.15): a side-effect against the intended pose; the error norm 0.3 -> 0.4 (+0.1 > 0.05):
+    worse at the example. (Without the intended pose the residual check sees a two-joint correction
+    with no third joint moved: no flag.)"""
+    import dataclasses
+
+    from retarget_cli.audit import audit_training
+    from retarget_cli.retargeter import TrainingSettings
+
+    config, prior, x, examples, limits = _herb_one_example({1: 0.3, 3: 0.4})
+    examples = dataclasses.replace(examples, frame_index=np.array([3]))
+    intended = np.tile(prior.predict(x)[0] + 5.0, (5, 1))  # the other frames are far off: only frame 3 counts
+    intended[3] = prior.predict(x)[0] + np.array([0.0, 0.3, 0, 0, 0, 0, 0])
+    settings = TrainingSettings.from_kernel_defaults(config.kernel)
+    report = audit_training(examples, prior, settings, limits, intended=intended)
+    flags = {f.kind: f for f in report.flags}
+    assert [(f.example, f.kind) for f in report.flags] == [(0, "side-effect"), (0, "worse")]
+    assert flags["side-effect"].numbers == {"side": {"/j4": pytest.approx(0.4, rel=1e-9)},
+                                            "focus": {"/j2": pytest.approx(0.3, rel=1e-9)}, "basis": "intended"}
+    assert flags["worse"].numbers == {"error_before": pytest.approx(0.3, rel=1e-9),
+                                      "error_after": pytest.approx(0.4, rel=1e-9), "where": "example"}
+    assert audit_training(examples, prior, settings, limits).flags == ()  # no intended stream
