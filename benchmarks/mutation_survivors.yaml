@@ -66,3 +66,9 @@ retarget_cli.robot.x__make_step__mutmut_23:
 retarget_cli.model_io.xǁ_Readerǁget__mutmut_41:
   kind: equivalent
   why: "the fallback name of a kind not in _KIND_NAMES: every kind= in model_io (int, float, str, list, dict, bool) is in it"
+retarget_cli.skeleton.x_arm_angles_from_positions__mutmut_5:
+  kind: equivalent
+  why: "every operation on the positions upcasts to float: integer coordinates (millimetres as int64, tried) give the same angles with or without dtype=float"
+retarget_cli.audit.x__after_checks__mutmut_71:
+  kind: equivalent
+  why: "_after_checks runs right after learner.update, which always appends a term (a zero correction too; a budget keeps budget - 1 and appends), so n_terms >= 1 and the else branch is unreachable"

@@ -8,6 +8,7 @@ frame with HERB's R_0B and into a sensor frame the operator faces.
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -177,7 +178,11 @@ def test_swapped_labels_are_detected_and_undone() -> None:
     reference = decompose(points)
     result = decompose(points, names=swapped_names)
     assert result.labels_swapped and not reference.labels_swapped
-    assert any("swapped" in note for note in result.notes)
+    # every frame whose facing could be judged faced away before the exchange and faces the sensor after
+    (note,) = [note for note in result.notes if "swapped" in note]
+    found = re.fullmatch(r"left/right labels look swapped: x_b pointed away from the sensor in (\d+) of (\d+) "
+                         r"frames; exchanged left_\*/right_\* labels", note)
+    assert found and found[1] == found[2] and 0 < int(found[2]) <= 300
     assert np.allclose(result.values, reference.values, atol=1e-12)
 
 
