@@ -167,19 +167,20 @@ def write_report(rows: list, listed: list, per_module: int, seed: int) -> None:
         "pyproject.toml over the whole `tests/` folder; `PYTHONPATH=mutants` so that tests which start",
         "`python -m retarget_cli` in a subprocess run the mutant too), then `... report`. A timeout counts",
         "as killed (the mutant looped); *equivalent* survivors are mutants no test can tell from the",
-        "original, each with the reason in `benchmarks/mutation_survivors.yaml`; *open* ones are real gaps.",
+        "original, *acceptable* ones differ only where either behaviour is right (a boundary of measure",
+        "zero), each with the reason in `benchmarks/mutation_survivors.yaml`; *open* ones are real gaps.",
         "",
-        "| module | mutants | sampled | checked | killed | survived: equivalent | survived: open | killed of checked (95 % CI) | killed of non-equivalent |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| module | mutants | sampled | checked | killed | survived: equivalent | survived: acceptable | survived: open | killed of checked (95 % CI) | killed of non-equivalent |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for module, total, sampled, c in rows:
-        checked = c["killed"] + c["equivalent"] + c["open"]
+        checked = c["killed"] + c["equivalent"] + c["acceptable"] + c["open"]
         low, high = wilson(c["killed"], checked)
         rate = f"{c['killed'] / checked:.0%} ({low:.0%}-{high:.0%})" if checked else "-"
         useful = checked - c["equivalent"]
         rate_useful = f"{c['killed'] / useful:.0%}" if useful else "-"
         lines.append(f"| `{module}` | {total} | {sampled} | {checked} | {c['killed']} | {c['equivalent']} | "
-                     f"{c['open']} | {rate} | {rate_useful} |")
+                     f"{c['acceptable']} | {c['open']} | {rate} | {rate_useful} |")
     lines += ["", "## Surviving mutants", ""]
     for name, kind, verdict, why, diff in listed:
         lines.append(f"- `{name}` ({kind}; **{verdict}**): `{diff}` - {why}")

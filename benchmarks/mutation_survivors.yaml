@@ -72,3 +72,6 @@ retarget_cli.skeleton.x_arm_angles_from_positions__mutmut_5:
 retarget_cli.audit.x__after_checks__mutmut_71:
   kind: equivalent
   why: "_after_checks runs right after learner.update, which always appends a term (a zero correction too; a budget keeps budget - 1 and appends), so n_terms >= 1 and the else branch is unreachable"
+retarget_cli.skeleton.x_body_frames__mutmut_59:
+  kind: acceptable
+  why: "> or >= at a spine of exactly MIN_SEGMENT_M (1 mm): a boundary of measure zero that no tracker reading lands on; either choice is sound (the constant's comment now says which one the code makes)"
