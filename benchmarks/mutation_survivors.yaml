@@ -75,3 +75,6 @@ retarget_cli.audit.x__after_checks__mutmut_71:
 retarget_cli.skeleton.x_body_frames__mutmut_59:
   kind: acceptable
   why: "> or >= at a spine of exactly MIN_SEGMENT_M (1 mm): a boundary of measure zero that no tracker reading lands on; either choice is sound (the constant's comment now says which one the code makes)"
+retarget_cli.skeleton.x_angles_from_directions__mutmut_5:
+  kind: equivalent
+  why: "u comes as float unit directions (body_frames' products, or float arrays from the caller); without dtype=float the arithmetic upcasts integer input to float just the same"

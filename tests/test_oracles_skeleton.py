@@ -66,3 +66,16 @@ def test_a_real_excursion_beyond_the_margin_does_switch_branch() -> None:
     np.testing.assert_allclose(end, [2.0 + np.pi, -0.8, 3.2 - 2 * np.pi + np.pi, 1.2], atol=1e-9)
     assert not result.outside_limits[-1]
     np.testing.assert_allclose(result.values[:60], truth[:60], atol=1e-9)
+
+
+def test_a_shoulder_never_out_of_its_singularity_holds_j1_at_the_centre_of_j1s_limits() -> None:
+    """The skeleton module's docstring (singularities): with q2 = 0 (upper arm along the J1 axis) in every frame, q1
+    has no well-observed value and is held at the centre of J1's limits (modulo pi: the branch may
+    add pi); J2's limits, whose centre is elsewhere, must play no part."""
+    limits = np.array([[0.5, 2.5], [-2.0, 0.0], [-2.8, 2.8], [-0.9, 3.1]])  # centres 1.5 (J1), -1.0 (J2)
+    angles = np.column_stack([np.zeros(20), np.zeros(20), np.linspace(-0.5, 0.5, 20), np.full(20, 1.2)])
+    a, b = directions(angles)
+    result = angles_from_directions(a, b, limits=limits)
+    q1 = result.values[:, 0]
+    assert np.allclose(np.mod(q1, np.pi), 1.5, atol=1e-9)
+    assert np.allclose(np.abs(result.values[:, 1]), 0.0, atol=1e-9)
