@@ -113,3 +113,58 @@ def test_a_log_without_a_skeleton_topic_says_what_was_looked_for_and_what_is_the
         "or tf2_msgs/msg/TFMessage or foxglove_msgs/msg/FrameTransforms topic; "
         "topics present: /joint_states (foxglove.JointStates, 3 messages), /camera/image (foxglove.CompressedImage, 1 messages)"
     )
+
+
+PERIOD = 33 * MS  # skeleton frame spacing; the example tolerance (default 10 ms) is well under it
+
+
+def _examples_log(path: Path, example_times: list[int]) -> None:
+    """Three whole-frame skeleton messages (T0, T0 + PERIOD, T0 + 2 PERIOD) and one
+    ``foxglove.JointStates`` example per entry of ``example_times``, example m giving ``/j1`` the
+    position ``0.1 * (m + 1)`` rad, written in the order given."""
+    with open(path, "wb") as handle:
+        writer = Writer(handle)
+        writer.start()
+        skeleton = writer.register_channel("/skeleton", "json",
+                                           writer.register_schema("foxglove.FrameTransforms", "jsonschema", b"{}"))
+        examples = writer.register_channel("/retarget/examples", "json",
+                                           writer.register_schema("foxglove.JointStates", "jsonschema", b"{}"))
+        for f in range(3):
+            t = T0 + f * PERIOD
+            transforms = [{"parent_frame_id": "camera", "child_frame_id": joint, "translation": dict(zip("xyz", _xyz(f))),
+                           "rotation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}} for joint in ("torso", "head")]
+            writer.add_message(skeleton, log_time=t, publish_time=t, data=json.dumps({"transforms": transforms}).encode())
+        for m, t in enumerate(example_times):
+            data = {"timestamp": {"sec": t // 10**9, "nsec": t % 10**9}, "joints": [{"name": "/j1", "position": 0.1 * (m + 1)}]}
+            writer.add_message(examples, log_time=t, publish_time=t, data=json.dumps(data).encode())
+        writer.finish()
+
+
+def test_two_examples_with_equal_log_times_are_both_read(tmp_path: Path) -> None:
+    """Only a *decrease* of log time is refused (README "What it reads"): two examples logged at the
+    same instant (an operator confirming one pose twice) label the same frame and are both kept."""
+    path = tmp_path / "equal_times.mcap"
+    times = [T0, T0 + PERIOD, T0 + PERIOD, T0 + 2 * PERIOD]  # examples 1 and 2 share a log time
+    _examples_log(path, times)
+    examples = read_session(path).examples
+    np.testing.assert_array_equal(examples.times_ns, times)
+    np.testing.assert_array_equal(examples.frame_index, [0, 1, 1, 2])  # frame f is at T0 + f * PERIOD
+    np.testing.assert_array_equal(examples.numbering(), [0, 1, 2, 3])
+    assert examples.joint_names == ("/j1",)
+    np.testing.assert_allclose(examples.targets[:, 0], [0.1, 0.2, 0.3, 0.4], rtol=0, atol=1e-15)
+
+
+def test_an_example_logged_before_the_previous_one_is_refused_by_index_and_times(tmp_path: Path) -> None:
+    """A log time that decreases on the example topic: the one-line error names the file, topic,
+    message index, both log times and how to sort the file."""
+    from retarget_cli.errors import RetargetError
+
+    path = tmp_path / "backwards.mcap"
+    _examples_log(path, [T0, T0 + 2 * PERIOD, T0 + PERIOD])  # message 2 is earlier than message 1
+    with pytest.raises(RetargetError) as caught:
+        read_session(path)
+    assert str(caught.value) == (
+        f"{path}: topic /retarget/examples message 2: log time {T0 + PERIOD} ns goes backwards "
+        f"(previous message at {T0 + 2 * PERIOD} ns); MCAP allows unsorted files: "
+        "`mcap sort FILE -o sorted.mcap` (MCAP CLI) writes them in log-time order"
+    )
