@@ -161,7 +161,7 @@ CASES = {
     "robot_links_only": (robot_links_only, r"no skeleton stream found.*; /skeleton holds no skeleton joint \(frame names: base_link;"),
     "empty": (empty, r"empty\.mcap: empty file"),
     "not_mcap": (not_mcap, r"notes\.mcap: not an MCAP file"),
-    "no_skeleton": (no_skeleton, r"no skeleton stream found.*topics present: /joint_states \(foxglove\.JointStates, 1 messages\), /camera/image"),
+    "no_skeleton": (no_skeleton, r"no skeleton stream found.*topics present: /joint_states \(foxglove\.JointStates, 1 message\), /camera/image"),
     "bad_json": (bad_json, r"topic /skeleton message 2 does not match schema foxglove\.FrameTransforms \(invalid JSON"),
     "wrong_shape": (wrong_shape, r"topic /skeleton message 1 does not match schema .*'transforms' is not an array"),
     "string_coordinate": (string_coordinate, r"topic /skeleton message 3 does not match schema .*translation value '1\.0' is not a number"),

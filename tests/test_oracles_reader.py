@@ -111,7 +111,7 @@ def test_a_log_without_a_skeleton_topic_says_what_was_looked_for_and_what_is_the
     assert str(caught.value) == (
         f"{path}: no skeleton stream found: looked for a foxglove.FrameTransforms or foxglove.FrameTransform "
         "or tf2_msgs/msg/TFMessage or foxglove_msgs/msg/FrameTransforms topic; "
-        "topics present: /joint_states (foxglove.JointStates, 3 messages), /camera/image (foxglove.CompressedImage, 1 messages)"
+        "topics present: /joint_states (foxglove.JointStates, 3 messages), /camera/image (foxglove.CompressedImage, 1 message)"
     )
 
 

@@ -701,7 +701,7 @@ class _Scan:
         ]
 
     def _no_skeleton(self) -> RetargetError:
-        listing = ", ".join(f"{t.topic} ({t.schema}, {t.messages} messages)" for t in self.topics()) or "none"
+        listing = ", ".join(f"{t.topic} ({t.schema}, {t.messages} message{'' if t.messages == 1 else 's'})" for t in self.topics()) or "none"
         cut = " (file is truncated)" if self.truncated else ""
         wanted = self.settings.skeleton_topic
         looked = f"topic {wanted!r}" if wanted else f"a {' or '.join(schemas.SKELETON_SCHEMAS)} topic"
