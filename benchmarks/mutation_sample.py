@@ -6,8 +6,8 @@ full set takes days on two cores. This script runs a seeded random sample of eac
 through mutmut and writes ``benchmarks/mutation_report.md`` from mutmut's own verdicts, joined with
 ``benchmarks/mutation_survivors.yaml`` (why each surviving mutant is equivalent, or what is open).
 
-    python benchmarks/mutation_sample.py run [--per-module 40] [--seed 14] [--max-children 2]
-    python benchmarks/mutation_sample.py report [--per-module 40] [--seed 14]
+    python benchmarks/mutation_sample.py run [--per-module 20] [--seed 14] [--max-children 2]
+    python benchmarks/mutation_sample.py report [--per-module 20] [--seed 14]
 
 Both are run from the project root. ``run`` calls ``mutmut run`` (which generates the mutants in
 ``mutants/`` first) with the sampled names; it can be stopped and started again: mutmut keeps its
@@ -48,13 +48,19 @@ def module_meta() -> dict[str, dict]:
     return metas
 
 
+DRAW = 40  # names drawn per module; a smaller sample is a prefix of the draw (so it grows in place)
+
+
 def sample(metas: dict[str, dict], per_module: int, seed: int) -> dict[str, list[str]]:
-    """``per_module`` names from each module, drawn by one seeded generator in module order."""
+    """``per_module`` (at most ``DRAW``) names from each module: the first of ``DRAW`` drawn without
+    replacement by one seeded generator in module order, so the first k of them are a uniform
+    sample of size k and a run at 20 is extended to 30 by running only the 10 new ones."""
     rng = random.Random(seed)
     chosen = {}
     for module, meta in metas.items():
         names = sorted(meta["exit_code_by_key"])
-        chosen[module] = sorted(rng.sample(names, min(per_module, len(names))))
+        drawn = rng.sample(names, min(DRAW, len(names)))
+        chosen[module] = sorted(drawn[:per_module])
     return chosen
 
 
@@ -191,7 +197,7 @@ def write_report(rows: list, listed: list, per_module: int, seed: int) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("action", choices=["run", "report"])
-    parser.add_argument("--per-module", type=int, default=40)
+    parser.add_argument("--per-module", type=int, default=20, help=f"mutants per module (at most {DRAW})")
     parser.add_argument("--seed", type=int, default=14)
     parser.add_argument("--max-children", type=int, default=2)
     parser.add_argument("--all-survivors", action="store_true",
