@@ -84,3 +84,6 @@ retarget_cli.logs.reader.xǁ_Scanǁ_damage__mutmut_24:
 retarget_cli.logs.reader.xǁ_Scanǁ_damage__mutmut_31:
   kind: open
   why: "as _damage__mutmut_24: multiplying and dividing by a ratio of 1 agree; the same per-joint tf test would kill it"
+retarget_cli.model_io.x_dump_model__mutmut_63:
+  kind: equivalent
+  why: "PyYAML's line width 1 << 30 or 2 << 30: both far beyond any line a model file holds (the limit only stops wrapping), so the bytes are the same"

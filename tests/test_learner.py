@@ -607,3 +607,15 @@ def test_make_policy_reads_the_config_spellings_of_per_joint(spelling, expected)
     """configs write kernel.per_joint as ``vector`` or ``per-joint`` (CONVENTIONS: per-joint widths)."""
     policy = make_policy("fixed-curvature", curvature=2.0, per_joint=spelling)
     assert isinstance(policy, FixedCurvature) and policy.per_joint is expected
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"learning_rate": 0.0}, "OffsetLearner: learning_rate must be a finite number > 0 (got 0.0)"),
+    ({"learning_rate": "fast"}, "OffsetLearner: learning_rate must be a number > 0 (got 'fast')"),
+    ({"n_inputs": 0}, "OffsetLearner: n_inputs must be an integer >= 1 (got 0)"),
+    ({"n_outputs": 0}, "OffsetLearner: n_outputs must be an integer >= 1 (got 0)"),
+])
+def test_offset_learner_parameter_errors_name_the_class_and_the_parameter(kwargs, message) -> None:
+    with pytest.raises(LearnerParameterError) as info:
+        OffsetLearner(FixedWidth(4.0), **kwargs)
+    assert message in str(info.value)

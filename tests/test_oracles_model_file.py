@@ -247,3 +247,14 @@ def test_a_model_prior_without_a_recorded_source_reads_back_with_an_empty_source
     assert (prior.source, prior.source_sha256) == ("", "")
     assert prior.describe()["source"] == "" and prior.describe()["source_sha256"] == ""
     np.testing.assert_allclose(prior.predict(PROBE), _by_hand(first_doc, PROBE), rtol=1e-12, atol=1e-14)
+
+
+def test_a_width_floor_is_written_in_the_offset_block_and_kept_by_the_loaded_learner(tmp_path: Path) -> None:
+    """offset.min_width (README model file: the fixed-curvature width floor, 1/rad^2) is the one the
+    loaded learner applies: losing it on the way would let later corrections bend past the floor."""
+    path, doc = _saved(tmp_path, policy="fixed-curvature", curvature=2.0, min_width=0.75)
+    assert doc["offset"]["min_width"] == 0.75 and doc["training"]["min_width"] == 0.75
+    learner = load_model(path).function.learner.copy()
+    assert learner.policy.min_width == 0.75
+    report = learner.update(np.array([3.2, 0.1, 0.1, 1.0]), np.full(7, 5.0))  # c/|a| far below the floor
+    assert report.floored and report.width == 0.75
