@@ -100,9 +100,11 @@ def run(per_module: int, seed: int, max_children: int, all_survivors: bool = Fal
     # (which tests added since may kill now): a kill stands (tests are only added), and a survivor
     # read as equivalent survives any test by definition (pass --all-survivors to re-judge those too)
     equivalent = {name for name, note in load_survivors().items() if note.get("kind") == "equivalent"}
+    def settled(code: int | None, name: str) -> bool:
+        return code in KILLED or (code in SURVIVED | NO_TESTS and name in equivalent and not all_survivors)
+
     names = [name for module, names in chosen.items() for name in names
-             if metas[module]["exit_code_by_key"].get(name) not in KILLED
-             and (all_survivors or name not in equivalent)]
+             if not settled(metas[module]["exit_code_by_key"].get(name), name)]
     total = sum(map(len, chosen.values()))
     print(f"running {len(names)} of {total} sampled mutants ({per_module} per module, seed {seed}); "
           f"the others are killed already{'' if all_survivors else ' or read as equivalent'}", flush=True)
