@@ -78,12 +78,6 @@ retarget_cli.skeleton.x_body_frames__mutmut_59:
 retarget_cli.skeleton.x_angles_from_directions__mutmut_5:
   kind: equivalent
   why: "u comes as float unit directions (body_frames' products, or float arrays from the caller); without dtype=float the arithmetic upcasts integer input to float just the same"
-retarget_cli.logs.reader.xǁ_Scanǁ_damage__mutmut_24:
-  kind: open
-  why: "frames lost = messages lost x frames per message; the damage tests use the JSON sample (one message per frame), where the ratio is 1. A per-joint tf log (about 15 messages per frame) with a removed chunk, its lost frames counted from the chunk's own messages, would kill it"
-retarget_cli.logs.reader.xǁ_Scanǁ_damage__mutmut_31:
-  kind: open
-  why: "as _damage__mutmut_24: multiplying and dividing by a ratio of 1 agree; the same per-joint tf test would kill it"
 retarget_cli.model_io.x_dump_model__mutmut_63:
   kind: equivalent
   why: "PyYAML's line width 1 << 30 or 2 << 30: both far beyond any line a model file holds (the limit only stops wrapping), so the bytes are the same"

@@ -13,6 +13,7 @@ import struct
 import zlib
 from pathlib import Path
 
+import numpy as np
 import pytest
 import zstandard
 from mcap.data_stream import RecordBuilder
@@ -165,3 +166,37 @@ def test_chunk_with_a_damaged_opcode_is_counted_missing(sample, tmp_path):
     path = _write(tmp_path, "opcode.mcap", data[:start] + b"\x80" + data[start + 1:])
     damage = read_session(path).damage
     assert damage is not None and damage.chunks == 1 and damage.frames_lost == _skeleton_messages(chunk)
+
+
+def test_frames_lost_from_a_per_joint_log_are_estimated_in_frames_not_messages(tmp_path):
+    """openni_tracker publishes one transform per joint (15 messages per frame, robot tf between):
+    a removed chunk's lost messages become frames by the stream's frames per message. The test
+    counts the tracker frames whose joint messages were in that chunk, from the chunk itself."""
+    from mcap.writer import Writer
+    from test_logs_realistic import openni_stream, skeleton_of, truth
+
+    messages, firsts = openni_stream(skeleton_of(truth(240)), seed=3)
+    path = tmp_path / "per_joint.mcap"
+    with open(path, "wb") as handle:
+        writer = Writer(handle, chunk_size=64 * 1024)
+        writer.start()
+        channel = writer.register_channel("/tf", "json", writer.register_schema("foxglove.FrameTransform", "jsonschema", b"{}"))
+        for t, transforms in messages:
+            for parent, child, xyz in transforms:
+                data = {"timestamp": {"sec": t // 10**9, "nsec": t % 10**9}, "parent_frame_id": parent,
+                        "child_frame_id": child, "translation": dict(zip("xyz", map(float, xyz))),
+                        "rotation": {"x": 0, "y": 0, "z": 0, "w": 1}}
+                writer.add_message(channel, log_time=t, publish_time=t, data=json.dumps(data).encode())
+        writer.finish()
+    data = path.read_bytes()
+    chunks = _chunks(data)
+    assert len(chunks) >= 4
+    start, end, chunk = chunks[len(chunks) // 2]
+    damaged = _write(tmp_path, "removed.mcap", data[:start] + data[end:])
+    removed = [r for r in breakup_chunk(chunk) if isinstance(r, Message)]
+    joint_times = [r.log_time for r in removed if b"openni_depth_frame" in r.data]
+    frames_hit = np.unique(np.searchsorted(firsts, joint_times, side="right") - 1)
+    damage = read_session(damaged).damage
+    assert damage is not None and damage.messages_lost == len(removed)
+    assert abs(damage.frames_lost - frames_hit.size) <= 2  # an estimate: frames cut at the chunk's edges
+    assert damage.frames_lost < len(removed) / 5  # frames, not messages
