@@ -81,3 +81,12 @@ retarget_cli.skeleton.x_angles_from_directions__mutmut_5:
 retarget_cli.model_io.x_dump_model__mutmut_63:
   kind: equivalent
   why: "PyYAML's line width 1 << 30 or 2 << 30: both far beyond any line a model file holds (the limit only stops wrapping), so the bytes are the same"
+retarget_cli.robot.x__axis_frame__mutmut_7:
+  kind: acceptable
+  why: "numpy's default atol (1e-8) would take an axis within 1e-8 of z as z itself: poses then move by under 1e-8 m per metre of link, below any tolerance a URDF's axis carries"
+retarget_cli.skeleton.x_wam_directions__mutmut_28:
+  kind: equivalent
+  why: "the stacked components are 1-D (F,) arrays, so axis=-1 and axis=+1 name the same (last) axis of the (F, 3) result"
+retarget_cli.study_stats.x_paper_checks__mutmut_41:
+  kind: equivalent
+  why: "p_at's two_sided is only tested for truth (0.975 if two_sided else 0.95): None and False are both false"

@@ -244,3 +244,20 @@ def test_paper_checks_sentences_in_full() -> None:
                    "2x2 within-subjects with 6 users: F(1, 5); between-subjects with 24 scores: F(1, 20)",
                    "not a repeated-measures df: that of a between-subjects ANOVA"),
     )
+
+
+def test_sign_flip_p_beyond_exact_enumeration_matches_the_full_enumeration_done_here() -> None:
+    """n = 20 pairs: 2^20 arrangements exceed the draws, so the test samples signs ((1 + hits) /
+    (1 + draws)); the full enumeration, done here with numpy, gives the exact p it estimates."""
+    from retarget_cli.study_stats import exact_non_inferiority
+
+    rng = np.random.default_rng(8)
+    d = rng.normal(0.02, 0.1, 20)
+    result = exact_non_inferiority(d, np.zeros(20), margins=(0.0, 0.05))
+    assert not result.exact
+    flips = 1.0 - 2.0 * ((np.arange(2**20)[:, None] >> np.arange(20)) & 1)  # every sign arrangement
+    for margin, p in zip((0.0, 0.05), result.p_values):
+        s = d + margin
+        exact_p = np.count_nonzero(flips @ s / 20 >= s.mean() - 1e-12) / 2**20
+        assert 0.05 < exact_p < 0.95 or margin  # the first margin gives a p well inside (0, 1)
+        assert abs(p - exact_p) < 0.01  # 65,535 draws: standard error below 0.002
