@@ -90,3 +90,6 @@ retarget_cli.skeleton.x_wam_directions__mutmut_28:
 retarget_cli.study_stats.x_paper_checks__mutmut_41:
   kind: equivalent
   why: "p_at's two_sided is only tested for truth (0.975 if two_sided else 0.95): None and False are both false"
+retarget_cli.study_stats.x_exact_non_inferiority__mutmut_60:
+  kind: open
+  why: "now killed by tests/test_oracles_stats.py::test_sign_flip_p_beyond_exact_enumeration_matches_the_full_enumeration_done_here (checked by planting the edit by hand; added after this run, so mutmut's verdict here predates it)"
