@@ -170,7 +170,8 @@ def write_report(rows: list, listed: list, per_module: int, seed: int) -> None:
         f"at commit `{commit}`, from mutmut's verdicts for a seeded sample of {per_module} mutants per module "
         f"(seed {seed}).",
         "",
-        "How it was run, on the idle 2-core machine: `pip install -e '.[test,mutation]'`, then",
+        "How it was run, on the idle 2-core machine, in a venv with the dependencies only",
+        "(`pip install -e '.[test,mutation]' && pip uninstall -y retarget_cli`), then",
         "`python benchmarks/mutation_sample.py run` (mutmut 3 with the `[tool.mutmut]` settings of",
         "pyproject.toml over the whole `tests/` folder; `PYTHONPATH=mutants` so that tests which start",
         "`python -m retarget_cli` in a subprocess run the mutant too), then `... report`. A timeout counts",
