@@ -93,3 +93,6 @@ retarget_cli.study_stats.x_paper_checks__mutmut_41:
 retarget_cli.study_stats.x_exact_non_inferiority__mutmut_60:
   kind: open
   why: "now killed by tests/test_oracles_stats.py::test_sign_flip_p_beyond_exact_enumeration_matches_the_full_enumeration_done_here (checked by planting the edit by hand; added after this run, so mutmut's verdict here predates it)"
+retarget_cli.logs.reader.xǁ_Scanǁ_schema_decoder__mutmut_14:
+  kind: open
+  why: "now killed by tests/test_oracles_reader.py::test_a_named_topic_of_the_wrong_schema_names_it_and_the_valid_schemas (the whole message; checked by planting the edit and RetargetError(None)); added after this run, so mutmut's verdict here predates it"

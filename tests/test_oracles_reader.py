@@ -168,3 +168,31 @@ def test_an_example_logged_before_the_previous_one_is_refused_by_index_and_times
         f"(previous message at {T0 + 2 * PERIOD} ns); MCAP allows unsorted files: "
         "`mcap sort FILE -o sorted.mcap` (MCAP CLI) writes them in log-time order"
     )
+
+
+@pytest.mark.parametrize("setting, valid", [
+    ("skeleton_topic", "foxglove.FrameTransforms, foxglove.FrameTransform, tf2_msgs/msg/TFMessage, "
+                       "foxglove_msgs/msg/FrameTransforms"),
+    ("example_topic", "foxglove.JointStates, sensor_msgs/msg/JointState"),
+])
+def test_a_named_topic_of_the_wrong_schema_names_it_and_the_valid_schemas(tmp_path: Path, setting, valid) -> None:
+    """A topic the config names (session.skeleton_topic / example_topic) whose schema is not one the
+    reader decodes for that role (README "What it reads") is one line: the topic, its schema, the valid ones."""
+    import dataclasses
+
+    from retarget_cli.config import SessionDefaults, load_robot_config
+    from retarget_cli.errors import RetargetError
+
+    path = tmp_path / "wrong_schema.mcap"
+    with open(path, "wb") as handle:
+        writer = Writer(handle)
+        writer.start()
+        image = writer.register_channel("/camera/image", "json",
+                                        writer.register_schema("foxglove.CompressedImage", "jsonschema", b"{}"))
+        writer.add_message(image, log_time=T0, publish_time=T0, data=b"{}")
+        writer.finish()
+    herb = load_robot_config("herb")
+    config = dataclasses.replace(herb, session=dataclasses.replace(SessionDefaults(), **{setting: "/camera/image"}))
+    with pytest.raises(RetargetError) as caught:
+        read_session(path, config)
+    assert str(caught.value) == f"{path}: topic /camera/image has schema 'foxglove.CompressedImage'; valid: {valid}"
