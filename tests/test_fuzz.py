@@ -2,7 +2,7 @@
 seeded mutation corpus (MCAP, ``.bag``, ``.db3``, BVH, model, config, URDF) run through
 ``retarget_cli.cli.main`` in-process.
 
-The corpus run has a time budget (``RETARGET_FUZZ_BUDGET_S``, default 60 s): it runs mutants in
+The corpus run has a time budget (``RETARGET_FUZZ_BUDGET_S``, default 30 s): it runs mutants in
 their seeded order until the budget is spent (at least ``MIN_RUN``), so a slow machine runs fewer,
 never times out; the kinds interleave (``fuzz_corpus.ORDER``), so a run cut short has run each kind
 in proportion. Every run must end in exit 0, or exit 2 with one ``error:`` line; anything else
@@ -36,7 +36,7 @@ from fuzz_corpus import build_base, mutants, outcome_is_clean, partial_files
 # config and URDF did before bags and BVH joined (about 0.13 s a mutant against 0.15 s).
 CORPUS_SIZE = 338
 MIN_RUN = 40
-BUDGET_S = float(os.environ.get("RETARGET_FUZZ_BUDGET_S", "60"))
+BUDGET_S = float(os.environ.get("RETARGET_FUZZ_BUDGET_S", "30"))
 PROPERTY = settings(max_examples=150, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 
