@@ -64,10 +64,10 @@ def sample(metas: dict[str, dict], per_module: int, seed: int) -> dict[str, list
     return chosen
 
 
-def generate() -> None:
+def generate(max_children: int) -> None:
     """Let mutmut write ``mutants/`` (it generates before it looks for the names it is given)."""
     if not any((MUTANTS / "retarget_cli").rglob("*.py.meta")):
-        subprocess.run(["mutmut", "run", "--max-children", "2", "retarget_cli.no_such_module*"],
+        subprocess.run(["mutmut", "run", "--max-children", str(max_children), "retarget_cli.no_such_module*"],
                        env=mutmut_env(), check=False)
 
 
@@ -93,7 +93,7 @@ def run(per_module: int, seed: int, max_children: int, all_survivors: bool = Fal
     if installed:
         sys.exit(f"retarget_cli is installed ({installed}); run in a virtual environment with only its "
                  "dependencies: pip install -e '.[test,mutation]' && pip uninstall -y retarget_cli")
-    generate()
+    generate(max_children)
     metas = module_meta()
     chosen = sample(metas, per_module, seed)
     # mutmut re-runs every mutant it is named, so name only the unchecked and the open survivors
