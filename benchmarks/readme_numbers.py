@@ -242,20 +242,27 @@ def compare_block() -> str:
 
 @generator("sweep-cache")
 def sweep_cache_block() -> str:
-    """The sweep cache's size per hour of recording, from extracting the bundled UP sample (no Dask)."""
+    """The sweep cache's size per hour of recording, from extracting the bundled UP sample (no Dask).
+
+    Only the entry's arrays are counted per hour: its metadata (a few kB per session) holds the config's
+    absolute path, so its size depends on where the checkout lives, and it does not grow with the recording.
+    """
     import tempfile
+    import zipfile
 
     from retarget_cli import sweep
 
     sample = README.parent / "sample_logs" / "herb_unnatural.mcap"
     with tempfile.TemporaryDirectory() as cache:
         out = sweep.extract_task(str(sample), None, cache, defaults=False)
-        entry = Path(out["cache"]).stat().st_size
+        with zipfile.ZipFile(out["cache"]) as entry_zip:
+            arrays = sum(m.file_size for m in entry_zip.infolist() if m.filename != "meta.npy")
     frames, log = out["frames"], sample.stat().st_size
     hour = 30.0 * 3600.0 / frames  # the sample is recorded at 30 Hz
     return (f"Measured on `sample_logs/herb_unnatural.mcap` ({frames} frames at 30 Hz, {log / 1e6:.2f} MB of JSON "
-            f"MCAP): its cache entry is {entry / 1e3:.0f} kB, i.e. {entry * hour / 1e6:.1f} MB per hour of recording "
-            f"against {log * hour / 1e6:.0f} MB of MCAP ({100 * entry / log:.0f} %).")
+            f"MCAP): its cache entry holds {arrays / 1e3:.0f} kB of arrays (plus a few kB of metadata per session), "
+            f"i.e. {arrays * hour / 1e6:.1f} MB per hour of recording against {log * hour / 1e6:.0f} MB of MCAP "
+            f"({100 * arrays / log:.0f} %).")
 
 
 if __name__ == "__main__":
