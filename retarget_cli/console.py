@@ -8,12 +8,13 @@ from __future__ import annotations
 import json
 import math
 import os
+import shutil
 import sys
 from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any, TypeVar
 
-from rich.console import Console
+from rich.console import Console, ConsoleDimensions
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
@@ -21,16 +22,32 @@ T = TypeVar("T")
 
 
 
-def _width(stream: object) -> int | None:
-    """Off a terminal rich assumes 80 columns and folds the per-example tables; logs and pipes
-    read better unwrapped, so use a wide page there unless COLUMNS says otherwise."""
-    if getattr(stream, "isatty", lambda: False)() or os.environ.get("COLUMNS"):
-        return None
-    return 160
+OFF_TERMINAL_WIDTH = 160
 
 
-stdout = Console(width=_width(sys.stdout))
-stderr = Console(stderr=True, width=_width(sys.stderr))
+class PageConsole(Console):
+    """A rich Console whose page width is decided each time it is used, not when it is made.
+
+    rich fixes a console's width when it is constructed (from ``COLUMNS`` if set then), and these two
+    consoles are made once per process, so a width read at import would outlive a later ``COLUMNS``
+    (an in-process caller, a test). The width is ``COLUMNS`` when set, else the terminal's, else
+    ``OFF_TERMINAL_WIDTH``: off a terminal rich would assume 80 columns and fold the per-example
+    tables, and logs and pipes read better unwrapped.
+    """
+
+    @property
+    def size(self) -> ConsoleDimensions:
+        height = super().size.height
+        columns = os.environ.get("COLUMNS", "")
+        if columns.isdigit() and int(columns) > 0:
+            return ConsoleDimensions(int(columns), height)
+        if self.is_terminal:
+            return ConsoleDimensions(shutil.get_terminal_size().columns, height)
+        return ConsoleDimensions(OFF_TERMINAL_WIDTH, height)
+
+
+stdout = PageConsole()
+stderr = PageConsole(stderr=True)
 
 
 def console(json_mode: bool = False) -> Console:

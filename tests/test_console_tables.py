@@ -89,7 +89,7 @@ def test_a_wide_table_is_split_into_column_groups_that_fit(monkeypatch, width):
     assert "1.113e-16" not in text and "e-16" not in text  # rounding noise prints as 0
 
 
-@pytest.mark.parametrize("width", [80, 120, 160])  # 160: what a pipe gets (console._width)
+@pytest.mark.parametrize("width", [80, 120, 160])  # 160: what a pipe gets (console.OFF_TERMINAL_WIDTH)
 @pytest.mark.parametrize("command", [
     ("train", SAMPLE, "--out", "{tmp}/model.yaml"),
     ("inspect", SAMPLE),
@@ -102,3 +102,18 @@ def test_command_tables_keep_numbers_whole(monkeypatch, tmp_path, width, command
     too_wide = [line for line in text.splitlines() if len(line) > width]
     assert too_wide == []
     assert split_numbers(text) == []
+
+
+def test_the_page_width_follows_columns_set_after_import(monkeypatch, capsys):
+    # rich fixes a console's width when it is made; the CLI's two consoles are made once per process,
+    # so an in-process run after COLUMNS changes (a notebook, another test) must still get its page.
+    for columns, expected in (("97", 97), ("", 160), ("41", 41)):
+        if columns:
+            monkeypatch.setenv("COLUMNS", columns)
+        else:
+            monkeypatch.delenv("COLUMNS", raising=False)
+        for page in (console.stdout, console.stderr):  # captured: not a terminal
+            assert page.width == expected
+        console.stdout.print("x" * 300)
+        assert [len(line) for line in capsys.readouterr().out.splitlines()] == [expected] * (300 // expected) + [
+            300 % expected]

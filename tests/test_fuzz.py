@@ -2,19 +2,18 @@
 seeded mutation corpus (MCAP, ``.bag``, ``.db3``, BVH, model, config, URDF) run through
 ``retarget_cli.cli.main`` in-process.
 
-The corpus run has a time budget (``RETARGET_FUZZ_BUDGET_S``, default 30 s): it runs mutants in
-their seeded order until the budget is spent (at least ``MIN_RUN``), so a slow machine runs fewer,
-never times out; the kinds interleave (``fuzz_corpus.ORDER``), so a run cut short has run each kind
-in proportion. Every run must end in exit 0, or exit 2 with one ``error:`` line; anything else
-(a traceback, another exit code, a partial file left behind) fails with the mutant named. The long
-run with the real executable, a memory limit and a timeout is ``benchmarks/fuzz.py``.
+The corpus run takes the first ``RETARGET_FUZZ_MUTANTS`` mutants of their seeded order (default
+104, eight cycles of ``fuzz_corpus.ORDER``, about 16 s), so every run (any machine, any load, one or
+two pytest workers) tries the same inputs, and each kind in proportion. Every run must end in exit 0,
+or exit 2 with one ``error:`` line; anything else (a traceback, another exit code, a partial file
+left behind) fails with the mutant named. The long run with the real executable, a memory limit and
+a timeout is ``benchmarks/fuzz.py``.
 """
 
 from __future__ import annotations
 
 import os
 import shutil
-import time
 from pathlib import Path
 
 import numpy as np
@@ -35,8 +34,7 @@ from fuzz_corpus import build_base, mutants, outcome_is_clean, partial_files
 # 52 config, 26 URDF. Sized so that the whole corpus takes no longer than the 320 mutants of MCAP, model,
 # config and URDF did before bags and BVH joined (about 0.13 s a mutant against 0.15 s).
 CORPUS_SIZE = 338
-MIN_RUN = 40
-BUDGET_S = float(os.environ.get("RETARGET_FUZZ_BUDGET_S", "30"))
+IN_SUITE = int(os.environ.get("RETARGET_FUZZ_MUTANTS", "104"))
 PROPERTY = settings(max_examples=150, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 
@@ -133,11 +131,8 @@ def test_corpus_is_seeded_and_large_enough(base):
 def test_mutation_corpus_in_process(base, tmp_path, capsys, monkeypatch):
     """Each mutant: exit 0, or exit 2 with one error line; no traceback, no partial file."""
     monkeypatch.setenv("COLUMNS", "200")
-    start = time.perf_counter()
     failures, ran = [], 0
-    for mutant in mutants(base, CORPUS_SIZE, seed=0):
-        if ran >= MIN_RUN and time.perf_counter() - start > BUDGET_S:
-            break
+    for mutant in mutants(base, min(IN_SUITE, CORPUS_SIZE), seed=0):  # the first of the seeded order
         folder = tmp_path / f"m{mutant.index}"
         folder.mkdir()
         args = mutant.command(folder, base)
@@ -157,4 +152,4 @@ def test_mutation_corpus_in_process(base, tmp_path, capsys, monkeypatch):
         shutil.rmtree(folder, ignore_errors=True)
         ran += 1
     assert not failures, f"{len(failures)} of {ran} mutants failed:\n" + "\n".join(failures[:20])
-    assert ran >= MIN_RUN
+    assert ran == min(IN_SUITE, CORPUS_SIZE)

@@ -79,7 +79,7 @@ def scheduler(tmp_path_factory: pytest.TempPathFactory):
             proc.terminate()
         for proc in procs:
             try:
-                proc.wait(timeout=20)
+                proc.wait(timeout=5)  # a worker slow to close under load is killed, not waited for
             except subprocess.TimeoutExpired:
                 proc.kill()
         log.close()
