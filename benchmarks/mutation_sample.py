@@ -1,7 +1,7 @@
 """Mutation testing of the modules that produce reported numbers (issue 14), by a seeded sample.
 
-mutmut 3 (configured in ``[tool.mutmut]`` of pyproject.toml) generates about 13,000 mutants for the
-nine modules; each surviving mutant costs the run of every test that covers its function, so the
+mutmut 3 (configured in ``[tool.mutmut]`` of pyproject.toml) generates thousands of mutants for
+the modules; each surviving mutant costs the run of every test that covers its function, so the
 full set takes days on two cores. This script runs a seeded random sample of each module's mutants
 through mutmut and writes ``benchmarks/mutation_report.md`` from mutmut's own verdicts, joined with
 ``benchmarks/mutation_survivors.yaml`` (why each surviving mutant is equivalent, or what is open).
@@ -51,14 +51,23 @@ def module_meta() -> dict[str, dict]:
 DRAW = 40  # names drawn per module; a smaller sample is a prefix of the draw (so it grows in place)
 
 
+# The modules of the first report (2026-12-19) share one generator in name order, as they did then,
+# so their samples (and the survivors judged in mutation_survivors.yaml) stay the same; every module
+# added later draws from its own generator, so adding one never changes another's sample.
+FIRST_SAMPLED = ("retarget_cli.audit", "retarget_cli.compare", "retarget_cli.learner", "retarget_cli.logs.reader",
+                 "retarget_cli.model_io", "retarget_cli.replay", "retarget_cli.robot", "retarget_cli.skeleton",
+                 "retarget_cli.study_stats")
+
+
 def sample(metas: dict[str, dict], per_module: int, seed: int) -> dict[str, list[str]]:
     """``per_module`` (at most ``DRAW``) names from each module: the first of ``DRAW`` drawn without
-    replacement by one seeded generator in module order, so the first k of them are a uniform
-    sample of size k and a run at 20 is extended to 30 by running only the 10 new ones."""
-    rng = random.Random(seed)
+    replacement by a seeded generator, so the first k of them are a uniform sample of size k and a
+    run at 20 is extended to 30 by running only the 10 new ones."""
+    shared = random.Random(seed)
     chosen = {}
-    for module, meta in metas.items():
-        names = sorted(meta["exit_code_by_key"])
+    for module in [m for m in FIRST_SAMPLED if m in metas] + sorted(set(metas) - set(FIRST_SAMPLED)):
+        rng = shared if module in FIRST_SAMPLED else random.Random(f"{seed}/{module}")
+        names = sorted(metas[module]["exit_code_by_key"])
         drawn = rng.sample(names, min(DRAW, len(names)))
         chosen[module] = sorted(drawn[:per_module])
     return chosen
