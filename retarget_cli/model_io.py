@@ -501,6 +501,10 @@ def _read_prior(r: _Reader, raw: dict[str, Any], prefix: str, joint_names: tuple
     if names != joint_names:
         raise r.fail(prefix + "joint_names", f"are {list(names)}, the model's robot has {list(joint_names)}")
     if kind == "linear":
+        # the matrix's columns are these inputs, in this order: another order would read it wrongly
+        inputs = tuple(r.get(raw, "inputs", prefix, kind=list))
+        if inputs != OPERATOR_ANGLES:
+            raise r.fail(prefix + "inputs", f"is {list(inputs)}; this tool's inputs are {list(OPERATOR_ANGLES)}")
         matrix = r.array(raw, "matrix", prefix, (len(names), len(OPERATOR_ANGLES)))
         bias = r.array(raw, "bias", prefix, (len(names),))
         for key, values in (("matrix", matrix), ("bias", bias)):

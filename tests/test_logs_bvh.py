@@ -221,3 +221,37 @@ def test_non_finite_offsets_and_a_channel_count_that_is_no_number_name_their_lin
         path.write_text("\n".join(lines[:k] + [bad] + lines[k + 1:]))
         with pytest.raises(RetargetError, match=rf"clip\.bvh: line {k + 1}: {why}"):
             read_session(path, HERB)
+
+
+@pytest.mark.parametrize("where", ["position channel", "offset", "rotation channel"])
+def test_a_coordinate_too_large_to_place_the_skeleton_is_one_line_naming_it(tmp_path, monkeypatch, capsys, where):
+    """Found by the fuzz corpus: a position of 1e308 was read, its squares overflowed (a numpy warning)
+    and inspect exited 0 with infinite lengths. A coordinate beyond 1e9 file units (1,000 km in mm)
+    now names its frame and channel, or its line; a rotation of 1e308 degrees is only an angle."""
+    import warnings
+
+    from cli_run import run_cli
+
+    values = motion(3)
+    lines = bvh_text(values).split("\n")
+    if where == "position channel":  # frame 2 of the root's Yposition (its second channel)
+        values["Hips"][2, 1] = 1e308
+        text, why = bvh_text(values), r"MOTION frame 2: Hips Yposition is 1e\+308, beyond \+-1e\+09 \(file units\)"
+    elif where == "offset":
+        k = next(k for k, line in enumerate(lines) if line.strip().startswith("OFFSET"))
+        lines[k] = lines[k].replace("OFFSET 0.000000", "OFFSET -2e9")
+        text, why = "\n".join(lines), rf"line {k + 1}: OFFSET needs three finite numbers within \+-1e\+09, got '-2e9 "
+    else:
+        values["RightArm"][1, 0] = 1e308
+        text, why = bvh_text(values), None
+    path = tmp_path / "clip.bvh"
+    path.write_text(text)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no overflow on the way
+        code, _, err = run_cli(monkeypatch, capsys, "inspect", path)
+    if why is None:
+        assert code == 0, err
+        return
+    with pytest.raises(RetargetError, match=rf"clip\.bvh: {why}"):
+        read_session(path, HERB)
+    assert code == 2 and err.startswith("error: ") and err.count("\n") == 1, err

@@ -201,7 +201,7 @@ def test_a_repeat_at_the_frames_own_log_time_stays_in_it(tmp_path):
     session = read_session(path)
     np.testing.assert_array_equal(session.times_ns, [T0, T0 + PERIOD])
     np.testing.assert_array_equal(session.joint("torso")[:, 0], [2.0, 3.0])
-    assert any("1 messages repeat a joint of a frame at that frame's own log time" in w for w in session.warnings)
+    assert any("1 message repeats a joint of a frame at that frame's own log time" in w for w in session.warnings)
 
 
 def test_whole_frame_logs_are_unchanged_by_the_window(tmp_path):

@@ -175,6 +175,7 @@ TYPED_KEYS = [
     ("curvature", "prior.kind", "a string"),
     ("curvature", "prior.name", "a string"),
     ("curvature", "prior.joint_names", "a list"),
+    ("curvature", "prior.inputs", "a list"),
     ("curvature", "prior.matrix", "a list"),
     ("curvature", "prior.bias", "a list"),
     ("curvature", "offset", "a mapping"),
@@ -213,6 +214,7 @@ TYPED_KEYS = [
     ("full-step", "snapshots.steps[2].terms.widths", "a list"),
     ("model-prior", "prior.prior", "a mapping"),
     ("model-prior", "prior.prior.kind", "a string"),
+    ("model-prior", "prior.prior.inputs", "a list"),
     ("model-prior", "prior.prior.matrix", "a list"),
     ("model-prior", "prior.offset", "a mapping"),
     ("model-prior", "prior.offset.policy", "a string"),
@@ -234,6 +236,9 @@ SPECIAL_KEYS = [
     ("curvature", "robot.joint_names[2]", 5, "must be a joint name (text), got int 5"),
     ("curvature", "robot.inputs", ["elbow"],
      "is ['elbow']; this tool's inputs are ['shoulder_yaw', 'shoulder_pitch', 'upper_arm_twist', 'elbow']"),
+    ("curvature", "prior.inputs", ["shoulder_pitch", "shoulder_yaw", "upper_arm_twist", "elbow"],
+     "is ['shoulder_pitch', 'shoulder_yaw', 'upper_arm_twist', 'elbow']; this tool's inputs are "
+     "['shoulder_yaw', 'shoulder_pitch', 'upper_arm_twist', 'elbow']"),  # the matrix's columns swapped
     ("curvature", "prior.kind", "spline", "is 'spline'; valid: linear, model"),
     ("model-prior", "prior.prior.kind", "spline", "is 'spline'; valid: linear, model"),
     ("curvature", "prior.joint_names[0]", 5, "must be a joint name (text), got int 5"),

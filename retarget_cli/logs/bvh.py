@@ -63,6 +63,10 @@ HEIGHT_M = 1.7  # the standing height units are judged by
 HEIGHT_RANGE_M = (1.0, 2.4)
 SENSOR_DISTANCE_M = 2.2  # the actor's median torso in front of the sensor (skeleton.SensorPlacement)
 SENSOR_BELOW_TORSO_M = 0.15
+#: The largest coordinate (an OFFSET or a position channel, file units) read: 1e9 mm is 1,000 km, so
+#: no capture comes near it, and squares and sums of coordinates stay far from float64 overflow
+#: (a 1e308 position would make the skeleton's lengths infinite).
+MAX_COORDINATE = 1e9
 MAX_CLIP_S = 2.0**62 / 1e9  # the longest clip whose frame times fit int64 nanoseconds (with room to spare)
 SCHEMA = "BVH"
 TOPIC = "(bvh motion)"
@@ -173,8 +177,9 @@ def parse(text: str, path: Path) -> Clip:
                 stack.pop()
             elif key == "OFFSET":
                 offset = [float(v) for v in words[1:4]]
-                if len(offset) < 3 or not all(math.isfinite(v) for v in offset):
-                    raise ValueError(f"OFFSET needs three finite numbers, got {' '.join(words[1:4])!r}")
+                if len(offset) < 3 or not all(math.isfinite(v) and abs(v) <= MAX_COORDINATE for v in offset):
+                    raise ValueError(f"OFFSET needs three finite numbers within +-{MAX_COORDINATE:g}, "
+                                     f"got {' '.join(words[1:4])!r}")
                 offsets[stack[-1]] = offset
             elif key == "CHANNELS":
                 if len(words) < 2 or not words[1].isdigit():
@@ -203,7 +208,24 @@ def parse(text: str, path: Path) -> Clip:
         raise RetargetError(f"{path}: the clip has no frames")
     if not np.isfinite(values).all():
         raise RetargetError(f"{path}: MOTION frame {int(np.flatnonzero(~np.isfinite(values))[0]) // width} holds a non-finite value")
-    return Clip(names, parents, np.asarray(offsets, float), channels, columns, values.reshape(frames, width), frame_time)
+    motion = values.reshape(frames, width)
+    _check_positions(motion, names, channels, columns, path)
+    return Clip(names, parents, np.asarray(offsets, float), channels, columns, motion, frame_time)
+
+
+def _check_positions(motion: np.ndarray, names: list[str], channels: list[list[str]], columns: list[int],
+                     path: Path) -> None:
+    """A position channel beyond ``MAX_COORDINATE`` is a one-line error naming its frame, joint and channel."""
+    where = [(joint, channel, columns[joint] + k) for joint in range(len(names))
+             for k, channel in enumerate(channels[joint]) if channel[1:].lower() == "position"]
+    if not where:
+        return
+    beyond = np.abs(motion[:, [column for _, _, column in where]]) > MAX_COORDINATE
+    if beyond.any():
+        frame, k = (int(i) for i in np.argwhere(beyond)[0])
+        joint, channel, column = where[k]
+        raise RetargetError(f"{path}: MOTION frame {frame}: {names[joint]} {channel} is {motion[frame, column]:g}, "
+                            f"beyond +-{MAX_COORDINATE:g} (file units)")
 
 
 def _motion(text: str, path: Path, line: int) -> tuple[int, float, np.ndarray]:

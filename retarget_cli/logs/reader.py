@@ -353,7 +353,8 @@ class _SkeletonStream:
             positions[rows[frames[take]], codes[take] % len(SKELETON_JOINTS)] = xyz[take]
         if self.same_time_repeats:
             notes.append(
-                f"{self.topic}: {self.same_time_repeats} messages repeat a joint of a frame at that frame's own log time "
+                f"{self.topic}: {self.same_time_repeats} {'message repeats' if self.same_time_repeats == 1 else 'messages repeat'} "
+                "a joint of a frame at that frame's own log time "
                 "(the later reading kept); if log times are not capture times (a coarse /clock), frames have been merged"
             )
         if self.unknown_names:
