@@ -10,8 +10,8 @@ the budget is kept both in the file and in the loaded learner.
 from __future__ import annotations
 
 import hashlib
-import importlib.metadata
 import os
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -156,7 +156,9 @@ def test_provenance_records_the_options_the_resolved_log_and_the_hashes(tmp_path
                    TrainingSettings.from_kernel_defaults(CONFIG.kernel), curvature_search=False)
     save_model(tmp_path / "model.yaml", result, CONFIG, make_provenance(CONFIG, "link.mcap", options))
     prov = yaml.safe_load((tmp_path / "model.yaml").read_text())["provenance"]
-    assert prov["tool"] == "retarget " + importlib.metadata.version("retarget-cli")
+    # the version as pyproject.toml declares it (read here; an installed copy's metadata may be absent)
+    declared = tomllib.loads((Path(__file__).parents[1] / "pyproject.toml").read_text())["project"]["version"]
+    assert prov["tool"] == f"retarget {declared}"
     assert prov["config"] == {"name": "herb", "path": str(CONFIG.path),
                               "sha256": hashlib.sha256(Path(CONFIG.path).read_bytes()).hexdigest()}
     assert prov["source_log"] == {"path": "link.mcap",
