@@ -1,23 +1,35 @@
 """Skeletons and examples written by the Foxglove SDK itself (protobuf ``foxglove.FrameTransforms``,
-``foxglove.FrameTransform``, ``foxglove.JointStates``) read into the same Session as the JSON path."""
+``foxglove.FrameTransform``, ``foxglove.JointStates``) read into the same Session as the JSON path;
+the wire-format reader for the SDK's layouts (``logs/protowire.py``) gives what protobuf's own parser
+gives, bit for bit, for SDK messages and for damaged, extended and hand-encoded ones."""
 
 from __future__ import annotations
 
 import dataclasses
+import struct
 
 import foxglove
 import numpy as np
 import pytest
 from foxglove.channels import FrameTransformChannel, FrameTransformsChannel, JointStatesChannel
-from foxglove.messages import FrameTransform, FrameTransforms, JointState, JointStates, Quaternion, Vector3
+from foxglove.messages import FrameTransform, FrameTransforms, JointState, JointStates, Quaternion, Timestamp, Vector3
+from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+from mcap.reader import make_reader
+from mcap.records import Schema
+from mcap.writer import Writer
+from mcap_protobuf.decoder import DecoderFactory
 
 from retarget_cli.config import load_robot_config
 from retarget_cli.errors import RetargetError
+from retarget_cli.logs import protobuf, protowire
+from retarget_cli.logs.decoders import DecodeError
 from retarget_cli.logs.reader import read_log, read_session
 from retarget_cli.logs.writer import write_session
 from retarget_cli.robot import joint_limits
 from retarget_cli.session import SKELETON_JOINTS, Examples, Session
 from retarget_cli.skeleton import arm_angles, operator_skeleton
+
+from cli_run import run_cli
 
 HERB = load_robot_config("herb")
 T0 = 1_700_000_000_000_000_000
@@ -168,20 +180,6 @@ def test_a_joint_given_without_position_constrains_nothing(tmp_path):
 # protobuf.py reads the SDK's standard layouts with its own wire-format reader (logs/protowire.py).
 # Expected values come from the SDK's inputs, from protobuf's own parser (mcap_protobuf's classes,
 # read the way the old path read them) and from a tiny encoder written here; never from protowire.
-
-import struct
-
-from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
-from mcap.reader import make_reader
-from mcap.records import Schema
-from mcap.writer import Writer
-from mcap_protobuf.decoder import DecoderFactory
-
-from retarget_cli.logs import protobuf, protowire
-from retarget_cli.logs.decoders import DecodeError
-from foxglove.messages import Timestamp
-
-from cli_run import run_cli
 
 SPECIAL = [np.nan, np.inf, -np.inf, -0.0, 0.0, 5e-324, -1.7976931348623157e308, 1e-300]
 
@@ -497,6 +495,17 @@ def test_a_message_cut_at_any_byte_is_a_decode_error_or_what_protobuf_reads(tmp_
     assert 0 in accepted and len(accepted) < len(data) // 8
 
 
+@pytest.mark.parametrize("kind", ["foxglove.FrameTransforms", "foxglove.FrameTransform", "foxglove.JointStates"])
+def test_any_byte_one_up_or_down_reads_as_protobuf_reads_it_or_is_a_decode_error(tmp_path, kind):
+    # every length, tag and value byte in turn: a length one short or long, a tag of a neighbour field
+    schema, data = tracker_records(tmp_path)[kind]
+    ours, reference, loop = _readers(schema)
+    assert same_or_both_refuse(data, ours, reference, loop)
+    outcomes = [same_or_both_refuse(data[:at] + bytes([(data[at] + step) % 256]) + data[at + 1 :], ours, reference, loop)
+                for at in range(len(data)) for step in (1, -1)]
+    assert 0 < sum(outcomes) < len(outcomes)
+
+
 def test_a_truncated_protobuf_message_is_one_line_through_the_cli(tmp_path, monkeypatch, capsys):
     good = tmp_path / "good.mcap"
     write_sdk(good, skeleton_of(truth(6)), "whole")
@@ -659,7 +668,7 @@ def test_a_template_serves_only_messages_whose_other_bytes_are_its_own(tmp_path)
                 for n, p in zip(names, xyz)]))
         # a translation axis of exactly 0.0 is omitted: never a template; more of them than the loop's budget
         for k in range(protowire._MAX_TEMPLATES + 6):
-            channel.log(FrameTransforms(transforms=[transform("head_1", (float(k), 0.0, 1.0))]))
+            channel.log(FrameTransforms(transforms=[transform("head_1", (0.0, k + 1.0, 1.0))]))
 
     records = sdk_records(tmp_path / "t.mcap", log)
     assert len({len(data) for _, data in records[:3]}) == 1
@@ -679,7 +688,7 @@ def test_a_template_serves_only_messages_whose_other_bytes_are_its_own(tmp_path)
         decode(broken)
     for k, (_, data) in enumerate(records[3:]):
         names, xyz, _ = decode(data)
-        assert list(names) == ["head_1"] and bits(xyz) == bits([k, 0.0, 1.0])
+        assert list(names) == ["head_1"] and bits(xyz) == bits([0.0, k + 1.0, 1.0])
     assert decode.wire.hits == 1
 
 
@@ -691,14 +700,16 @@ def test_fields_given_twice_or_oddly_tagged_read_as_protobuf_reads_them(tmp_path
     overlong_child = b"\x9a\x80\x00"  # key(3, 2) in three bytes
     transform_body = (ld(3, b"first") + ld(4, f64(1, 1.0) + f64(3, 9.0)) + ld(2, b"p") + ld(4, f64(2, 2.0) + f64(1, 3.0))
                       + overlong_child + varint(6) + b"second")
+    reversed_axes = ld(1, ld(3, b"head_1") + ld(4, f64(3, 3.0) + f64(2, 2.0) + f64(1, 1.0)))  # z, y, x
     cases = [
         (skeleton_schema, ld(1, transform_body) + ld(1, ld(3, b"other")), (["second", "other"], [3.0, 2.0, 9.0, 0.0, 0.0, 0.0])),
+        (skeleton_schema, reversed_axes, (["head_1"], [1.0, 2.0, 3.0])),
         (joint_schema, ld(2, f64(2, 1.0) + ld(1, b"a") + f64(2, -4.0) + ld(1, b"b")) + ld(2, ld(1, b"c")), (["b", "c"], [-4.0, np.nan])),
     ]
     for schema, data, (names, values) in cases:
         ours, reference, loop = _readers(schema)
         assert reference(data)[0] == names and bits(reference(data)[1]) == bits(values)
-        for read in (ours, loop):
+        for read in (ours, ours, loop):  # the second time from a template, if the first made one
             got_names, got_values = read(data)
             assert list(got_names) == names and bits(got_values) == bits(values)
 
@@ -712,3 +723,20 @@ def test_a_frame_id_or_joint_name_not_utf8_is_a_decode_error(tmp_path, name):
                          (records["foxglove.JointStates"][0], ld(2, ld(1, name) + f64(2, 1.0)))]:
         ours, reference, loop = _readers(schema)
         assert not same_or_both_refuse(data, ours, reference, loop)
+
+
+def test_a_field_running_past_the_end_of_its_submessage_is_a_decode_error(tmp_path):
+    # The bytes after the submessage would make a valid rest of the message: only the submessage's
+    # own end says the field is cut (protobuf refuses each).
+    schema = tracker_records(tmp_path)["foxglove.FrameTransforms"][0]
+    after = b"\x10\x00"  # a varint field 2 (unknown at the top level)
+    double = f64(1, 1.0)[:-1]  # the x double: its last byte would be the next field's tag
+    cases = {
+        "double": ld(1, ld(3, b"a") + ld(4, double)) + after,
+        "string": ld(1, key(3, 2) + varint(4) + b"ab") + after,  # child_frame_id of 4 bytes, 2 inside
+        "unknown 64-bit": ld(1, ld(3, b"a") + key(15, 1) + b"\x00" * 6) + after,
+        "unknown length-delimited": ld(1, ld(3, b"a") + key(15, 2) + varint(3) + b"\x00") + after,
+    }
+    ours, reference, loop = _readers(schema)
+    for case, data in cases.items():
+        assert not same_or_both_refuse(data, ours, reference, loop), case

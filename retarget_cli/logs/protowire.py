@@ -21,21 +21,20 @@ Guarantees:
   joint position NaN.
 
 Speed (templates): the SDK writes the messages of a stream with the same bytes except the values
-of fixed-size fields (translations, rotations, joint positions and velocities) and of timestamps.
-A reader keeps templates per message length: the other bytes, compared with one ``struct`` call;
-the timestamps, checked with one regular expression (varint fields only); the values read, with
-another ``struct`` call. Fixed-size values never change how the rest parses and a timestamp of
-varint fields of the same length is valid, so a message matching a template parses as the
-template did: its names are the template's. Other messages (a translation axis of exactly 0.0,
-which the writer omits; a joint missing) go through the generic loop, which makes them templates,
-for the first ``_MAX_TEMPLATES`` of them; then to protobuf's decoder (the pure-Python loop is about
-twice as slow as protobuf's C parser plus copying the values out of its objects, the old path), so
-a stream that never repeats a layout reads as fast as without this module.
+of fixed-size fields (translations, rotations, joint positions and velocities) and of varints
+(timestamps). A fixed-size value never changes how the rest parses, nor does a varint's value as
+long as its length (its continuation bits) stays. A reader keeps templates per message length: a
+mask of the bytes that decide the parse (tags, lengths, strings, continuation bits) compared in one
+big-integer operation, and a ``struct`` format reading the values. A message matching a template
+parses as the template did: its names are the template's. Other messages (a translation axis of
+exactly 0.0, which the writer omits; a joint missing) go through the generic loop, which makes them
+templates, while that pays off (``_MAX_TEMPLATES``, ``_AHEAD``); then to protobuf's decoder (the
+pure-Python loop is several times slower than protobuf's C parser plus copying the values out of
+its objects, the old path), so a stream whose layouts never repeat reads about as fast as before.
 """
 
 from __future__ import annotations
 
-import re
 import struct
 from typing import Any
 
@@ -43,11 +42,10 @@ from google.protobuf.descriptor import FieldDescriptor
 
 _NAN = float("nan")
 _DOUBLE = struct.Struct("<d")
-
-
 _VARINT, _I64, _LEN, _I32 = 0, 1, 2, 5
 _MAX_TEMPLATES = 64  # messages parsed by the generic loop per reader (it is slower than protobuf's)
-_PER_LENGTH = 4  # templates kept per message length (one FrameTransform per message: names of equal length)
+_AHEAD = 16  # ... and at most this many more than the messages templates have served
+_PER_LENGTH = 8  # templates kept per message length (one FrameTransform per message: names of equal length)
 
 
 class WireError(ValueError):
@@ -85,9 +83,12 @@ _STANDARD: dict[str, dict[str, tuple]] = {
     "foxglove.FrameTransforms": {"transforms": _message(1, "foxglove.FrameTransform", repeated=True)},
     "foxglove.JointState": {
         "name": _scalar(1, _S, ""),
-        **{axis: _scalar(n, _D, optional=True) for n, axis in enumerate(("position", "velocity", "acceleration", "effort"), 2)},
+        **{name: _scalar(n, _D, optional=True) for n, name in enumerate(("position", "velocity", "acceleration", "effort"), 2)},
     },
-    "foxglove.JointStates": {"timestamp": _message(1, _TIMESTAMP), "joints": _message(2, "foxglove.JointState", repeated=True)},
+    "foxglove.JointStates": {
+        "timestamp": _message(1, _TIMESTAMP),
+        "joints": _message(2, "foxglove.JointState", repeated=True),
+    },
 }
 #: Message types the readers decode as the top-level message.
 KINDS = ("foxglove.FrameTransforms", "foxglove.FrameTransform", "foxglove.JointStates")
@@ -138,28 +139,19 @@ _NAME = _tag("foxglove.JointState", "name", _LEN)
 _POSITION = _tag("foxglove.JointState", "position", _I64)
 
 
-_SECONDS = _tag(_TIMESTAMP, "seconds", _VARINT)
-_NANOS = _tag(_TIMESTAMP, "nanos", _VARINT)
-#: A Timestamp payload of varint fields only, any order and number, each up to 10 bytes (all valid).
-_STAMP = re.compile(
-    b"(?:(?:" + re.escape(bytes([_SECONDS])) + b"|" + re.escape(bytes([_NANOS])) + rb")[\x80-\xff]{0,9}[\x00-\x7f])*",
-    re.DOTALL,
-)
-
-
-
 # ----------------------------------------------------------------------------- wire primitives
 
 
 class _Found:
-    """Where the generic loop saw the variable bytes of one message (for its template)."""
+    """Where the generic loop saw the values of one message that do not change how it parses (for
+    its template): fixed-size values and the value bits of varints not read."""
 
-    __slots__ = ("read", "fixed", "stamps")
+    __slots__ = ("read", "fixed", "varints")
 
     def __init__(self) -> None:
         self.read: list[int] = []  # offsets of the doubles returned, in order (-1: absent, the default)
-        self.fixed: list[int] = []  # offsets of the other 8-byte values (rotation, velocities, unknown, overwritten)
-        self.stamps: list[tuple[int, int]] = []  # Timestamp payloads matching _STAMP
+        self.fixed: list[tuple[int, int]] = []  # (offset, size) of the other 8- and 4-byte values
+        self.varints: list[tuple[int, int]] = []  # (start, stop) of varint values not read (timestamps)
 
 
 def _varint(data: bytes, pos: int, end: int) -> tuple[int, int]:
@@ -192,14 +184,17 @@ def _skip(data: bytes, pos: int, end: int, tag: int, found: _Found) -> int:
     """Position after the value of a field not read (``pos``: just after its tag)."""
     wire_type = tag & 7
     if wire_type == _VARINT:
-        return _varint(data, pos, end)[1]
+        after = _varint(data, pos, end)[1]
+        found.varints.append((pos, after))
+        return after
     if wire_type == _I64:
-        found.fixed.append(pos)
+        found.fixed.append((pos, 8))
         pos += 8
     elif wire_type == _LEN:
         length, pos = _varint(data, pos, end)
         pos += length
     elif wire_type == _I32:
+        found.fixed.append((pos, 4))
         pos += 4
     else:  # 3/4: groups (left to protobuf); 6/7: invalid
         raise WireError(f"wire type {wire_type} at byte {pos}")
@@ -238,14 +233,6 @@ def _scalars(data: bytes, pos: int, end: int, found: _Found) -> None:
         pos = _skip(data, pos, end, tag, found)
 
 
-def _timestamp(data: bytes, start: int, stop: int, found: _Found) -> None:
-    if _STAMP.fullmatch(data, start, stop):
-        if stop > start:
-            found.stamps.append((start, stop))
-    else:
-        _scalars(data, start, stop, found)
-
-
 # ----------------------------------------------------------------------------- generic loops
 
 
@@ -257,7 +244,7 @@ def _translation(data: bytes, pos: int, end: int, axes: list, found: _Found) -> 
             axis = (tag >> 3) - 1
             axes[axis] = _double(data, pos, end)
             if axes[axis + 3] >= 0:
-                found.fixed.append(axes[axis + 3])  # overwritten: not read
+                found.fixed.append((axes[axis + 3], 8))  # overwritten: not read
             axes[axis + 3] = pos
             pos += 8
         else:
@@ -278,10 +265,8 @@ def _transform(data: bytes, pos: int, end: int, found: _Found) -> tuple[str, str
                 parent = _string(data, start, pos)
             elif tag == _TRANSLATION:
                 _translation(data, start, pos, axes, found)
-            elif tag == _ROTATION:
+            else:  # rotation, timestamp: checked, not read
                 _scalars(data, start, pos, found)
-            else:
-                _timestamp(data, start, pos, found)
         else:
             pos = _skip(data, pos, end, tag, found)
     found.read += axes[3:]
@@ -317,7 +302,7 @@ def _joint(data: bytes, pos: int, end: int, found: _Found) -> tuple[str, float]:
         elif tag == _POSITION:
             position = _double(data, pos, end)
             if offset >= 0:
-                found.fixed.append(offset)
+                found.fixed.append((offset, 8))  # overwritten: not read
             offset = pos
             pos += 8
         else:
@@ -340,7 +325,7 @@ def _joint_states(data: bytes, found: _Found) -> tuple[list[str], list[float]]:
                 names.append(name)
                 positions.append(position)
             else:
-                _timestamp(data, start, pos, found)
+                _scalars(data, start, pos, found)
         else:
             pos = _skip(data, pos, end, tag, found)
     return names, positions
@@ -367,39 +352,30 @@ def parse_joint_states(data: bytes) -> tuple[list[str], list[float]]:
 
 
 class _Template:
-    """One message's bytes outside its variable values, its timestamps and its values read."""
+    """One message's bytes, as a mask of those that decide how it parses, and its values read."""
 
-    __slots__ = ("check", "segments", "stamps", "values", "names")
+    __slots__ = ("mask", "expected", "values", "names")
 
     def __init__(self, data: bytes, found: _Found, names: tuple[str, ...]) -> None:
-        regions = sorted(
-            [(offset, 8, "d") for offset in found.read]
-            + [(offset, 8, "x") for offset in found.fixed]
-            + [(start, stop - start, "s") for start, stop in found.stamps]
-        )
-        check, stamps, values = ["<"], ["<"], ["<"]
-        pos = 0
-        for start, size, kind in [*regions, (len(data), 0, "")]:
-            if start > pos:  # bytes that must equal the template's
-                check.append(f"{start - pos}s")
-                stamps.append(f"{start - pos}x")
-                values.append(f"{start - pos}x")
-            if size:
-                check.append(f"{size}x")
-                stamps.append(f"{size}{kind if kind == 's' else 'x'}")
-                values.append("d" if kind == "d" else f"{size}x")
-            pos = start + size
-        self.check = struct.Struct("".join(check))
-        self.segments = self.check.unpack(data)
-        self.stamps = struct.Struct("".join(stamps)) if found.stamps else None
-        self.values = struct.Struct("".join(values))
+        mask = bytearray(b"\xff" * len(data))  # tags, lengths, strings: must be the template's
+        for start, stop in found.varints:
+            mask[start:stop] = b"\x80" * (stop - start)  # only the continuation bits: the same length
+        for start, size in [*found.fixed, *((offset, 8) for offset in found.read)]:
+            mask[start : start + size] = bytes(size)  # any value
+        self.mask = int.from_bytes(mask, "little")
+        self.expected = int.from_bytes(data, "little") & self.mask
+        layout, pos = ["<"], 0
+        for offset in found.read:
+            layout.append(f"{offset - pos}xd" if offset > pos else "d")
+            pos = offset + 8
+        self.values = struct.Struct("".join(layout) + (f"{len(data) - pos}x" if len(data) > pos else ""))
         self.names = names
 
 
 class _Reader:
     """``bytes -> (names, values)``: a template's when the message matches one, else the generic
-    loop's (making a template of it) for the first ``_MAX_TEMPLATES`` such messages, else
-    ``WireError``. ``hits`` counts messages served by a template."""
+    loop's (making a template of it) while the loop pays off (``_parse_allowed``), else ``WireError``.
+    ``hits`` counts messages served by a template."""
 
     def __init__(self) -> None:
         self.hits = 0
@@ -409,14 +385,20 @@ class _Reader:
     def _parse(self, data: bytes, found: _Found) -> tuple[tuple[str, ...], list[float]]:
         raise NotImplementedError
 
+    def _parse_allowed(self) -> bool:
+        # At most _MAX_TEMPLATES, and at most _AHEAD more than the messages templates served: a
+        # stream whose layouts never repeat soon goes to protobuf's (faster) decoder.
+        return self._parsed < _MAX_TEMPLATES and self._parsed < self.hits + _AHEAD
+
     def __call__(self, data: bytes) -> tuple[Any, Any]:
-        for template in self._templates.get(len(data), ()):
-            if template.check.unpack(data) == template.segments and (
-                template.stamps is None or all(_STAMP.fullmatch(s) for s in set(template.stamps.unpack(data)))
-            ):
-                self.hits += 1
-                return template.names, template.values.unpack(data)
-        if self._parsed >= _MAX_TEMPLATES:
+        templates = self._templates.get(len(data))
+        if templates:
+            value = int.from_bytes(data, "little")
+            for template in templates:
+                if value & template.mask == template.expected:
+                    self.hits += 1
+                    return template.names, template.values.unpack(data)
+        if not self._parse_allowed():
             raise WireError("no template for this message")
         self._parsed += 1
         found = _Found()
