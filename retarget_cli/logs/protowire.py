@@ -11,8 +11,8 @@ Guarantees:
   bit) or raises ``WireError``; it never accepts bytes protobuf refuses. ``WireError`` covers
   malformed bytes (truncated, a length past the end, field number 0, wire types 6/7, a varint over
   10 bytes, a tag over 5 bytes, invalid UTF-8 in a string field) and what is left to protobuf:
-  groups (wire types 3/4, which protobuf skips as unknown fields) and (after the loop's budget)
-  messages matching no template. ``protobuf.py`` hands such a message to the
+  groups (wire types 3/4, which protobuf skips as unknown fields) and messages matching no
+  template once the generic loop has stopped (below). ``protobuf.py`` hands such a message to the
   generic decoder, which reads it or raises.
 - Protobuf's semantics: the last value of a singular field wins, a submessage given twice merges
   (translation axes of both, later wins), a known field number with another wire type is an
@@ -43,7 +43,7 @@ from google.protobuf.descriptor import FieldDescriptor
 _NAN = float("nan")
 _DOUBLE = struct.Struct("<d")
 _VARINT, _I64, _LEN, _I32 = 0, 1, 2, 5
-_MAX_TEMPLATES = 64  # messages parsed by the generic loop per reader (it is slower than protobuf's)
+_MAX_TEMPLATES = 64  # messages the generic loop parses per reader, at most (it is slower than protobuf's)
 _AHEAD = 16  # ... and at most this many more than the messages templates have served
 _PER_LENGTH = 8  # templates kept per message length (one FrameTransform per message: names of equal length)
 
