@@ -51,9 +51,9 @@ def module_meta() -> dict[str, dict]:
 DRAW = 40  # names drawn per module; a smaller sample is a prefix of the draw (so it grows in place)
 
 
-# The modules of the first report (2026-12-19) share one generator in name order, as they did then,
-# so their samples (and the survivors judged in mutation_survivors.yaml) stay the same; every module
-# added later draws from its own generator, so adding one never changes another's sample.
+# The nine modules of the first report share one generator in name order, as they did then; every
+# module added later draws from its own generator, so adding one never changes another's sample. (A
+# change in one of the nine's mutant count moves the shared generator, so it redraws the ones after it.)
 FIRST_SAMPLED = ("retarget_cli.audit", "retarget_cli.compare", "retarget_cli.learner", "retarget_cli.logs.reader",
                  "retarget_cli.model_io", "retarget_cli.replay", "retarget_cli.robot", "retarget_cli.skeleton",
                  "retarget_cli.study_stats")
