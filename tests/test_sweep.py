@@ -9,6 +9,7 @@ worker`` processes started here on 127.0.0.1 and stopped by their process ids.
 from __future__ import annotations
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -343,3 +344,226 @@ def test_the_cache_key_changes_with_the_code_not_only_the_version_number():
     key = sweep.cache_key("a" * 64, "b" * 64)
     assert key == f"{'a' * 64}_{'b' * 16}_{__version__}+{digest.hexdigest()[:12]}"
     assert sweep.cache_key("a" * 64, "b" * 64, version="older") != key
+
+
+# ----------------------------------------------------------------------------- the stages, in-process
+# The stage functions a Dask worker runs (extract_task, evaluate_task) called directly on one short
+# simulated session, so their results are checked here rather than only through a worker process.
+
+
+@pytest.fixture(scope="module")
+def short_session(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """An 8 s simulated herb_unnatural session (unnatural scenario, seed 3) whose metadata names its operator."""
+    from retarget_cli.config import load_robot_config
+    from retarget_cli.logs.writer import write_session
+    from retarget_cli.robot import joint_limits
+    from retarget_cli.simulate import SimulationOptions, simulate_session
+
+    path = tmp_path_factory.mktemp("short") / "s.mcap"
+    config = load_robot_config("herb_unnatural")
+    session = simulate_session(config, joint_limits(config), "unnatural", 3, SimulationOptions(duration_s=8.0))
+    write_session(path, session, encoding="json", metadata={**session.metadata, "operator": "op07"})
+    return path
+
+
+def test_extract_caches_the_arrays_the_reader_gives_and_a_rerun_finds_them_by_the_logs_robot(short_session, tmp_path):
+    """The cache entry (read back with numpy, not load_cached) holds the session as logs.reader and
+    skeleton read it; with no --config the second extract finds the entry through the robot the log
+    names (the robots/<sha>.txt hint) without reading the log again."""
+    import hashlib
+
+    from retarget_cli.config import load_robot_config
+    from retarget_cli.logs.reader import read_session
+    from retarget_cli.robot import joint_limits
+    from retarget_cli.skeleton import arm_angles
+    from retarget_cli.sweep import extract_task, load_cached
+
+    cache = tmp_path / "cache"
+    first = extract_task(str(short_session), None, str(cache), defaults=False)
+    assert "error" not in first, first.get("error")
+    sha = hashlib.sha256(short_session.read_bytes()).hexdigest()
+    assert first["reused"] is False and first["sha256"] == sha and first["done"] == {}
+    assert (cache / "robots" / f"{sha}.txt").read_text() == "herb_unnatural"  # the config the log's metadata names
+    assert (first["user"], first["config"], first["prior"]) == ("op07", "herb_unnatural", "unnatural")
+
+    config = load_robot_config("herb_unnatural")
+    session = read_session(short_session, config)
+    X = arm_angles(session, config, joint_limits(config)).values
+    frames = session.examples.frame_index
+    with np.load(first["cache"], allow_pickle=False) as data:
+        stored = {k: data[k] for k in data.files}
+    meta = json.loads(str(stored.pop("meta")))
+    assert meta["user"] == "op07" and meta["frames"] == session.frame_count == len(X)
+    assert np.array_equal(stored["times_ns"], session.times_ns)
+    assert np.array_equal(stored["angles"], X, equal_nan=True)
+    assert np.array_equal(stored["intended"], session.intended, equal_nan=True)
+    assert np.array_equal(stored["limits"], joint_limits(config))
+    assert stored["joint_names"].tolist() == list(config.arm_joints)
+    assert stored["prior_names"].tolist() == list(config.priors)
+    for i, name in enumerate(config.priors):
+        assert np.array_equal(stored["prior_matrices"][i], config.priors[name].matrix)
+        assert np.array_equal(stored["prior_biases"][i], config.priors[name].bias)
+    usable = np.isfinite(X[frames]).all(axis=1)  # every simulated example names every arm joint
+    assert meta["examples"] == int(usable.sum()) > 0
+    assert np.array_equal(stored["example_x"], X[frames][usable])
+    assert np.array_equal(stored["example_targets"], session.examples.targets[usable])
+    loaded_meta, loaded = load_cached(first["cache"])
+    assert loaded_meta == meta and sorted(loaded) == sorted(stored)
+
+    again = extract_task(str(short_session), None, str(cache), defaults=False)
+    assert again["reused"] is True and again["cache"] == first["cache"] and again["user"] == "op07"
+
+
+def test_evaluate_task_measures_each_method_by_hand_and_a_failing_method_is_its_own_row(short_session, tmp_path):
+    """A block whose middle method cannot be trained (width inf): that cell is a row holding the
+    learner's message, the others are measured (visited error of the prior and of the global offset
+    recomputed here with numpy) and only they are stored; the next extract finds them done, past a
+    damaged block file."""
+    from retarget_cli.config import load_robot_config
+    from retarget_cli.logs.reader import read_session
+    from retarget_cli.robot import joint_limits
+    from retarget_cli.skeleton import arm_angles
+    from retarget_cli.sweep import MethodSetting, evaluate_task, extract_task, learner_settings
+
+    cache = tmp_path / "cache"
+    outcome = extract_task(str(short_session), "herb_unnatural", str(cache), defaults=False)
+    methods = [MethodSetting("prior"), MethodSetting("fixed-width", width=math.inf), MethodSetting("global-offset")]
+    settings = learner_settings(outcome["kernel"], {})
+    rows = evaluate_task(outcome["cache"], "unnatural", methods, settings, ["c0", "c1", "c2"], str(cache))
+
+    config = load_robot_config("herb_unnatural")
+    session = read_session(short_session, config)
+    X = arm_angles(session, config, joint_limits(config)).values
+    spec = config.priors["unnatural"]
+    prior_q = X @ spec.matrix.T + spec.bias
+    frames = session.examples.frame_index
+    offset = np.mean(session.examples.targets - prior_q[frames], axis=0)
+
+    def visited(Q: np.ndarray) -> float:
+        ok = np.isfinite(Q).all(axis=1) & np.isfinite(session.intended).all(axis=1)
+        return float(np.linalg.norm(Q[ok] - session.intended[ok], axis=1).mean())
+
+    assert list(rows) == ["c0", "c1", "c2"]
+    assert [rows[c]["method"] for c in rows] == ["prior", "fixed-width w=inf", "global-offset"]
+    assert rows["c1"]["error"] == "FixedWidth: width must be a finite number > 0 (got inf)"
+    assert "visited_error" not in rows["c1"]
+    assert rows["c0"]["error"] is None and rows["c2"]["error"] is None
+    assert rows["c0"]["visited_error"] == pytest.approx(visited(prior_q), rel=1e-9)
+    assert rows["c2"]["visited_error"] == pytest.approx(visited(prior_q + offset), rel=1e-9)
+    for cell in rows.values():
+        assert (cell["user"], cell["robot"], cell["prior"], cell["frames"]) == ("op07", "herb_unnatural", "unnatural", len(X))
+
+    (block,) = (cache / "cells" / outcome["key"]).glob("*.json")
+    assert json.loads(block.read_text()) == {"c0": rows["c0"], "c2": rows["c2"]}  # the failed cell is not stored
+    (block.parent / "0-damaged.json").write_text('{"c1": ')  # an interrupted write: evaluated again
+    again = extract_task(str(short_session), "herb_unnatural", str(cache), defaults=False)
+    assert "error" not in again, again.get("error")
+    assert again["reused"] is True and again["done"] == {"c0": rows["c0"], "c2": rows["c2"]}
+
+
+def test_a_failed_write_of_a_cache_entry_leaves_nothing_and_keeps_the_old_entry(tmp_path):
+    """_write_npz writes beside the target and renames: metadata that cannot be written raises its
+    own error, leaves no partial file and keeps the entry already there byte for byte."""
+    from retarget_cli.sweep import _write_npz
+
+    target = tmp_path / "entry.npz"
+    _write_npz(target, {"x": np.arange(3.0)}, {"key": "old"})
+    before = target.read_bytes()
+    with pytest.raises(TypeError, match="Object of type set is not JSON serializable"):
+        _write_npz(target, {"x": np.zeros(3)}, {"key": {"not", "json"}})
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["entry.npz"]
+    assert target.read_bytes() == before
+
+
+def test_an_error_row_names_the_session_as_the_corpus_named_it():
+    """The driver's error row: the session as the corpus named it, else the path the task got."""
+    from retarget_cli.sweep import _error_row
+
+    cases = (
+        ({"session": "day1/b.mcap", "path": "/abs/day1/b.mcap", "sha256": "ab", "config": "herb", "error": "e1"},
+         "unnatural", {"session": "day1/b.mcap", "sha256": "ab", "robot": "herb", "prior": "unnatural", "error": "e1"}),
+        ({"path": "/abs/day1/b.mcap", "error": "e2"}, None,
+         {"session": "/abs/day1/b.mcap", "sha256": None, "robot": None, "prior": None, "error": "e2"}),
+        ({"session": "", "path": "/abs/c.mcap", "error": "e3"}, None,
+         {"session": "/abs/c.mcap", "sha256": None, "robot": None, "prior": None, "error": "e3"}),
+    )
+    for outcome, prior, expected in cases:
+        assert _error_row(outcome, prior) == expected
+
+
+def test_a_double_star_pattern_searches_every_depth(tmp_path):
+    from retarget_cli.sweep import find_sessions
+
+    for name in ("a.mcap", "x/b.mcap", "x/y/c.mcap", "x/y/notes.txt"):
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / name).write_bytes(b"")
+    expected = [str(tmp_path / n) for n in ("a.mcap", "x/b.mcap", "x/y/c.mcap")]  # ** matches zero or more folders
+    assert [str(p) for p in find_sessions([str(tmp_path / "**" / "*.mcap")])] == expected
+    assert [str(p) for p in find_sessions([str(tmp_path / "*" / "*.mcap")])] == expected[1:2]
+
+
+def test_a_grid_file_gives_its_methods_configs_priors_and_settings(tmp_path):
+    """load_grid keeps every key of the file (repeated names once, in order) and describe() gives
+    them back as the provenance records them."""
+    from retarget_cli.sweep import Grid, MethodSetting, load_grid
+
+    path = tmp_path / "grid.yaml"
+    path.write_text("methods:\n  fixed-width: {widths: [4, 1, 4]}\n  prior: {}\n"
+                    "configs: [herb, iiwa14]\npriors: [unnatural, natural, unnatural]\n"
+                    "settings: {learning_rate: 0.5, per_joint: true}\n")
+    grid = load_grid(path)
+    assert grid == Grid((MethodSetting("fixed-width", width=4.0), MethodSetting("fixed-width", width=1.0),
+                         MethodSetting("prior")), ("herb", "iiwa14"), ("unnatural", "natural"),
+                        {"learning_rate": 0.5, "per_joint": True})
+    assert grid.describe() == {
+        "methods": [{"kind": "fixed-width", "width": 4.0, "curvature": None, "role": ""},
+                    {"kind": "fixed-width", "width": 1.0, "curvature": None, "role": ""},
+                    {"kind": "prior", "width": None, "curvature": None, "role": ""}],
+        "configs": ["herb", "iiwa14"], "priors": ["unnatural", "natural"],
+        "settings": {"learning_rate": 0.5, "per_joint": True}}
+    assert Grid().describe() == {"methods": None, "configs": None, "priors": None, "settings": {}}
+
+
+def test_rows_sort_by_session_robot_prior_kind_role_width_curvature_then_error():
+    """The table's order, worked out here: kinds in compare-kernels' order, rivals after sweep points
+    of their kind, widths and curvatures ascending (no width first), error rows by message."""
+    from retarget_cli.sweep import sort_key
+
+    def r(name, session="a", robot="herb", prior="natural", kind="fixed-width", width=None, curvature=None,
+          role="", error=None):
+        return {"name": name, "session": session, "robot": robot, "prior": prior, "kind": kind, "width": width,
+                "curvature": curvature, "role": role, "error": error}
+
+    expected = [
+        r("error a", kind=None, error="a: broken"), r("error b", kind=None, error="a: late"),
+        r("prior", kind="prior"),
+        r("w=0.5", width=0.5), r("w=2", width=2.0), r("w=16", width=16.0),
+        r("rival w=1", width=1.0, role="matched-curvature"), r("rival w=8", width=8.0, role="matched-curvature"),
+        r("c=0.5", kind="fixed-curvature", curvature=0.5), r("c=4", kind="fixed-curvature", curvature=4.0),
+        r("offset", kind="global-offset"),
+        r("ridge w=1", kind="batch-ridge", width=1.0), r("ridge w=3", kind="batch-ridge", width=3.0),
+        r("prior unnatural", kind="prior", prior="unnatural"),
+        r("iiwa", kind="prior", robot="iiwa14"),
+        r("session b", kind="prior", session="b"),
+    ]
+    shuffled = [expected[i] for i in np.random.default_rng(5).permutation(len(expected))]
+    assert [x["name"] for x in sorted(shuffled, key=sort_key)] == [x["name"] for x in expected]
+
+
+def test_the_summary_lists_methods_in_kind_order_whichever_cell_they_first_appear_in():
+    """Methods in compare-kernels' order (kind, then width) even when a later kind's first row comes
+    from an earlier session, robot or prior (default methods differ per session)."""
+    from retarget_cli.sweep import summarize
+
+    def r(cell, kind, width=None):
+        label = f"{kind} w={width:g}" if width else kind
+        return {**cell, "method": label, "kind": kind, "width": width, "curvature": None, "role": "",
+                "visited_error": 0.1}
+
+    base = {"session": "s", "robot": "herb", "prior": "natural"}
+    for field in ("session", "robot", "prior"):
+        early, late = {**base, field: "a"}, {**base, field: "b"}
+        rows = [r(early, "fixed-width", 4.0), r(early, "batch-ridge", 1.0), r(late, "fixed-width", 2.0),
+                r(late, "prior")]
+        order = [m["method"] for m in summarize(rows)["methods"]]
+        assert order == ["prior", "fixed-width w=2", "fixed-width w=4", "batch-ridge w=1"], field
