@@ -174,3 +174,57 @@ def test_commands_take_a_rosbag2_folder_as_session(tmp_path, capsys):
     assert report["provenance"]["source_sha256"] == digest == sha256_of_file(folder)  # folder hashed by content
     (folder / "metadata.yaml").write_text((folder / "metadata.yaml").read_text() + "\n")
     assert sha256_of_file(folder) != digest
+
+
+def _tf_bytes(store, frames: list[tuple[str, tuple[float, float, float]]]) -> bytes:
+    """One ROS 1 TFMessage (rosbags' serializer) with ``(child_frame_id, xyz)`` transforms from ``world``."""
+    T = store.types
+    message = T["tf2_msgs/msg/TFMessage"](transforms=[T["geometry_msgs/msg/TransformStamped"](
+        header=T["std_msgs/msg/Header"](seq=0, stamp=T["builtin_interfaces/msg/Time"](sec=1, nanosec=0), frame_id="world"),
+        child_frame_id=child, transform=T["geometry_msgs/msg/Transform"](
+            translation=T["geometry_msgs/msg/Vector3"](x=p[0], y=p[1], z=p[2]),
+            rotation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0))) for child, p in frames])
+    return bytes(store.serialize_ros1(message, "tf2_msgs/msg/TFMessage"))
+
+
+@pytest.mark.parametrize("msgtype", ["tf2_msgs/TFMessage", "tf2_msgs/msg/TFMessage"])
+def test_a_ros1_type_decodes_under_either_spelling_with_same_package_fields(msgtype):
+    """ROS 1 names types ``pkg/Type`` (a .bag's and MCAP's ros1msg schema name), rosbags ``pkg/msg/Type``:
+    both decode a bag's own definition, including a field whose type is named relative to the message's
+    package (``TFQuality`` = ``tf2_msgs/TFQuality``), through the generic decoder (not the standard layout)."""
+    from retarget_cli.logs import ros1
+
+    store = typestore("bag")
+    standard = store.generate_msgdef("tf2_msgs/msg/TFMessage", ros_version=1)[0]
+    sep = "=" * 80
+    main_text, rest = standard.split("\n" + sep + "\n", 1)
+    extended = f"{main_text}\nTFQuality quality\n{sep}\n{rest.rstrip()}\n{sep}\nMSG: tf2_msgs/TFQuality\nuint8 level\n"
+    assert not ros1.standard_tf(msgtype, extended)
+    frames = [("LeftHand_1", (0.25, -0.5, 1.0)), ("Head_1", (2.0, 0.125, 0.75))]
+    data = _tf_bytes(store, frames) + bytes([7])  # quality.level = 7 follows the transforms
+    names, flat, _ = ros1.skeleton(msgtype, extended)(data)
+    assert names == ["LeftHand_1", "Head_1"]
+    assert flat == [0.25, -0.5, 1.0, 2.0, 0.125, 0.75]
+    assert ros1.message_decoder(msgtype, extended)(data).quality.level == 7
+    assert ros1.parents(msgtype, extended)(data) == ["world", "world"]
+
+
+def test_invalid_utf8_in_a_ros1_frame_name_reads_as_replacement_characters():
+    """The fast TFMessage reader decodes names as UTF-8 with 'replace' (as the ROS 2 CDR reader and the BVH
+    reader do): each maximal invalid byte run is one U+FFFD, the rest of the message reads normally. The
+    generic path (rosbags' deserialize_ros1, strict UTF-8) refuses the same bytes instead, as a one-line
+    DecodeError: the two differ only on malformed names, which match no tracker joint either way."""
+    from retarget_cli.logs import ros1
+
+    store = typestore("bag")
+    text = store.generate_msgdef("tf2_msgs/msg/TFMessage", ros_version=1)[0]
+    assert ros1.standard_tf("tf2_msgs/msg/TFMessage", text)
+    good = _tf_bytes(store, [("h_nd_1", (1.0, 2.0, 3.0)), ("Neck_1", (0.5, 0.25, 0.125))])
+    for bad, expected in [(b"h\xffnd_1", "h\ufffdnd_1"), (b"h\xe2\x82d_1", "h\ufffdd_1"), (b"\xc3(nd_1", "\ufffd(nd_1")]:
+        data = good.replace(b"h_nd_1", bad)  # same length: nothing else moves
+        assert len(bad) == 6 and len(data) == len(good)
+        names, flat, _ = ros1.skeleton("tf2_msgs/msg/TFMessage", text)(data)
+        assert names == [expected, "Neck_1"]
+        assert flat == [1.0, 2.0, 3.0, 0.5, 0.25, 0.125]
+        with pytest.raises(ros1.DecodeError, match=r"^ROS 1 decoding failed \(SerdeError: .*'utf-8' codec can't decode"):
+            ros1.message_decoder("tf2_msgs/msg/TFMessage", text)(data)
