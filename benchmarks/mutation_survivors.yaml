@@ -96,3 +96,30 @@ retarget_cli.study_stats.x_exact_non_inferiority__mutmut_60:
 retarget_cli.logs.reader.xǁ_Scanǁ_schema_decoder__mutmut_14:
   kind: open
   why: "now killed by tests/test_oracles_reader.py::test_a_named_topic_of_the_wrong_schema_names_it_and_the_valid_schemas (the whole message; checked by planting the edit and RetargetError(None)); added after this run, so mutmut's verdict here predates it"
+retarget_cli.logs.bvh.x__scale__mutmut_14:
+  kind: equivalent
+  why: "float('NAN') is the same NaN as float('nan')"
+retarget_cli.logs.bvh.x__scale__mutmut_42:
+  kind: open
+  why: "now killed by tests/test_logs_bvh.py::test_bvh_units_accept_a_standing_height_of_exactly_1_0_and_2_4_m (a rest height of exactly 1.0 m; 2.4 m for the upper end) (checked by planting the edit by hand); added after this run, so mutmut's verdict here predates it"
+retarget_cli.logs.bvh.x__up_axis__mutmut_1:
+  kind: open
+  why: "now killed by tests/test_logs_bvh.py::test_bvh_up_axis_is_hips_to_head_else_hips_to_neck (a neck leaning forward of the hips-to-head line) (checked by planting the edit by hand); added after this run, so mutmut's verdict here predates it"
+retarget_cli.logs.bvh.x_forward_kinematics__mutmut_54:
+  kind: open
+  why: "now killed by tests/test_logs_bvh.py::test_bvh_position_channels_replace_the_offset_in_world_positions (a root with Xposition Zposition only: no channel on an axis is 0, not the OFFSET; with all three channels the edit is overwritten, and through read_bvh a root's constant shift is removed by the placement) (checked by planting the edit by hand); added after this run, so mutmut's verdict here predates it"
+retarget_cli.logs.ros1.x__full_name__mutmut_13:
+  kind: open
+  why: "now killed by tests/test_logs_bags.py::test_a_ros1_type_decodes_under_either_spelling_with_same_package_fields (the pkg/Type spelling) (checked by planting the edit by hand); added after this run, so mutmut's verdict here predates it"
+retarget_cli.logs.ros1.x__full_name__mutmut_3:
+  kind: open
+  why: "now killed by tests/test_logs_bags.py::test_a_ros1_type_decodes_under_either_spelling_with_same_package_fields (pkg/msg/Type with a field typed relative to the package) (checked by planting the edit by hand); added after this run, so mutmut's verdict here predates it"
+retarget_cli.logs.ros1.x_read_tf_message__mutmut_33:
+  kind: open
+  why: "now killed by tests/test_logs_bags.py::test_invalid_utf8_in_a_ros1_frame_name_reads_as_replacement_characters (checked by planting the edit by hand); added after this run, so mutmut's verdict here predates it"
+retarget_cli.logs.ros1.x_read_tf_message__mutmut_41:
+  kind: open
+  why: "now killed by tests/test_logs_bags.py::test_invalid_utf8_in_a_ros1_frame_name_reads_as_replacement_characters (checked by planting the edit by hand); added after this run, so mutmut's verdict here predates it"
+retarget_cli.logs.ros1.x_skeleton__mutmut_11:
+  kind: open
+  why: "now killed by tests/test_logs_bags.py::test_a_ros1_type_decodes_under_either_spelling_with_same_package_fields (a nonstandard TFMessage definition goes to the generic decoder) (checked by planting the edit by hand); added after this run, so mutmut's verdict here predates it"

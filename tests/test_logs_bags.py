@@ -4,6 +4,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 from rosbags.rosbag1 import Writer as Writer1
@@ -176,6 +178,12 @@ def test_commands_take_a_rosbag2_folder_as_session(tmp_path, capsys):
     assert sha256_of_file(folder) != digest
 
 
+@functools.cache
+def _ros1_store():
+    """The ROS 1 store, built once (half a second); the tests using it only read it."""
+    return typestore("bag")
+
+
 def _tf_bytes(store, frames: list[tuple[str, tuple[float, float, float]]]) -> bytes:
     """One ROS 1 TFMessage (rosbags' serializer) with ``(child_frame_id, xyz)`` transforms from ``world``."""
     T = store.types
@@ -194,7 +202,7 @@ def test_a_ros1_type_decodes_under_either_spelling_with_same_package_fields(msgt
     package (``TFQuality`` = ``tf2_msgs/TFQuality``), through the generic decoder (not the standard layout)."""
     from retarget_cli.logs import ros1
 
-    store = typestore("bag")
+    store = _ros1_store()
     standard = store.generate_msgdef("tf2_msgs/msg/TFMessage", ros_version=1)[0]
     sep = "=" * 80
     main_text, rest = standard.split("\n" + sep + "\n", 1)
@@ -216,7 +224,7 @@ def test_invalid_utf8_in_a_ros1_frame_name_reads_as_replacement_characters():
     DecodeError: the two differ only on malformed names, which match no tracker joint either way."""
     from retarget_cli.logs import ros1
 
-    store = typestore("bag")
+    store = _ros1_store()
     text = store.generate_msgdef("tf2_msgs/msg/TFMessage", ros_version=1)[0]
     assert ros1.standard_tf("tf2_msgs/msg/TFMessage", text)
     good = _tf_bytes(store, [("h_nd_1", (1.0, 2.0, 3.0)), ("Neck_1", (0.5, 0.25, 0.125))])

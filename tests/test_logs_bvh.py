@@ -48,9 +48,10 @@ def motion(frames: int, seed: int = 0) -> dict[str, np.ndarray]:
     return {name: np.round(v, 6) for name, v in values.items()}  # as the text holds them
 
 
-def bvh_text(values: dict[str, np.ndarray], scale: float = 1.0, prefix: str = "", frame_time: float = 1 / 120) -> str:
+def bvh_text(values: dict[str, np.ndarray], scale: float = 1.0, prefix: str = "", frame_time: float = 1 / 120,
+             tree: list = TREE, end_sites: dict = END_SITES) -> str:
     children: dict[str | None, list] = {}
-    for entry in TREE:
+    for entry in tree:
         children.setdefault(entry[1], []).append(entry)
     lines = ["HIERARCHY"]
 
@@ -63,30 +64,30 @@ def bvh_text(values: dict[str, np.ndarray], scale: float = 1.0, prefix: str = ""
         lines.append(f"{pad}  CHANNELS {len(channels)} {' '.join(channels)}")
         for child in children.get(name, []):
             emit(child, depth + 1)
-        if name in END_SITES:
-            lines.extend([f"{pad}  End Site", f"{pad}  {{", f"{pad}    OFFSET {' '.join(f'{scale * v:.6f}' for v in END_SITES[name])}", f"{pad}  }}"])
+        if name in end_sites:
+            lines.extend([f"{pad}  End Site", f"{pad}  {{", f"{pad}    OFFSET {' '.join(f'{scale * v:.6f}' for v in end_sites[name])}", f"{pad}  }}"])
         lines.append(pad + "}")
 
     emit(children[None][0], 0)
     frames = len(next(iter(values.values())))
     lines += ["MOTION", f"Frames: {frames}", f"Frame Time: {frame_time:.8f}"]
-    order = [name for name, *_ in TREE_ORDER()]
+    order = [name for name, *_ in TREE_ORDER(tree)]
     rows = []
     for k in range(frames):
         row = []
         for name in order:
             v = values[name][k].copy()
-            channels = dict((e[0], e[3]) for e in TREE)[name]
+            channels = dict((e[0], e[3]) for e in tree)[name]
             for c, channel in enumerate(channels):
                 row.append(f"{v[c] * (scale if channel.endswith('position') else 1.0):.6f}")
         rows.append(" ".join(row))
     return "\n".join(lines + rows) + "\n"
 
 
-def TREE_ORDER():
+def TREE_ORDER(tree: list = TREE):
     """Joints in the order the text lists them (depth first), which is the motion columns' order."""
     children: dict[str | None, list] = {}
-    for entry in TREE:
+    for entry in tree:
         children.setdefault(entry[1], []).append(entry)
     out = []
 
@@ -99,15 +100,22 @@ def TREE_ORDER():
     return out
 
 
-def independent_positions(values: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """World positions per joint ``(F, 3)`` in file units, by scipy's intrinsic Euler rotations."""
+def independent_positions(values: dict[str, np.ndarray], tree: list = TREE) -> dict[str, np.ndarray]:
+    """World positions per joint ``(F, 3)`` in file units, by scipy's intrinsic Euler rotations. A joint's
+    translation is its OFFSET, or where it has position channels (README: they replace the offset) the
+    vector of those channels' values, 0 on an axis it has no channel for."""
     world_rot: dict[str, Rotation] = {}
     world_pos: dict[str, np.ndarray] = {}
-    for name, parent, offset, channels in TREE_ORDER():
+    for name, parent, offset, channels in TREE_ORDER(tree):
         v = values[name]
         rot_channels = [c for c in channels if c.endswith("rotation")]
         local = Rotation.from_euler("".join(c[0] for c in rot_channels), v[:, [channels.index(c) for c in rot_channels]], degrees=True)
-        translation = v[:, :3] if parent is None else np.tile(np.asarray(offset, float), (v.shape[0], 1))
+        translation = np.tile(np.asarray(offset, float), (v.shape[0], 1))
+        if any(c.endswith("position") for c in channels):
+            translation = np.zeros_like(translation)
+            for c, channel in enumerate(channels):
+                if channel.endswith("position"):
+                    translation[:, "XYZ".index(channel[0])] = v[:, c]
         if parent is None:
             world_rot[name], world_pos[name] = local, translation
         else:
@@ -255,3 +263,94 @@ def test_a_coordinate_too_large_to_place_the_skeleton_is_one_line_naming_it(tmp_
     with pytest.raises(RetargetError, match=rf"clip\.bvh: {why}"):
         read_session(path, HERB)
     assert code == 2 and err.startswith("error: ") and err.count("\n") == 1, err
+
+
+@pytest.mark.parametrize("root, fore_arm", [
+    (["Xposition", "Yposition", "Zposition"], []),  # CMU / LAFAN1: the root's three
+    (["Xposition", "Zposition"], []),  # a ground-plane trajectory: no height channel, height 0 (not the OFFSET's 95)
+    (["Zposition", "Xposition", "Yposition"], ["Yposition", "Xposition"]),  # any order; a non-root joint too
+])
+def test_bvh_position_channels_replace_the_offset_in_world_positions(tmp_path, root, fore_arm):
+    """``forward_kinematics`` (file units, before any placement) of a clip whose root OFFSET is (0, 95, 0):
+    a joint with position channels is at those channels' values, whatever its OFFSET, matching scipy."""
+    from retarget_cli.logs.bvh import forward_kinematics, parse
+
+    tree = [(n, p, o, root + ROT if p is None else (fore_arm + ROT if n == "RightForeArm" else c)) for n, p, o, c in TREE]
+    rng = np.random.default_rng(7)
+    values = {n: np.round(np.column_stack([rng.normal(0, 20 if ch.endswith("position") else 30, 4) for ch in c]), 6)
+              for n, _, _, c in tree}
+    path = tmp_path / "clip.bvh"
+    path.write_text(bvh_text(values, tree=tree))
+    clip = parse(path.read_text(), path)
+    found = forward_kinematics(clip)
+    truth = independent_positions(values, tree)
+    assert set(truth) <= set(clip.names)
+    for name, expected in truth.items():
+        np.testing.assert_allclose(found[:, clip.names.index(name)], expected, atol=1e-9, err_msg=name)
+    # the rest pose is the offsets alone: the root at its OFFSET
+    np.testing.assert_array_equal(forward_kinematics(clip, rest=True)[0, 0], [0.0, 95.0, 0.0])
+
+
+def small_tree(neck=(0, 0.375, 0), head=(0, 0.125, 0), head_name="Head") -> list:
+    """A minimal readable actor in metres (Y up, facing +Z, left at +X): hips (the torso) at the origin, neck,
+    head, arms at the neck; the lowest point is an End Site under the hips (see ``small_clip``)."""
+    return [
+        ("Hips", None, (0, 0, 0), ["Xposition", "Yposition", "Zposition"] + ROT),
+        ("Neck", "Hips", neck, ROT), (head_name, "Neck", head, ROT),
+        ("LeftArm", "Neck", (0.125, 0, 0), ROT), ("LeftForeArm", "LeftArm", (0.25, 0, 0), ROT),
+        ("LeftHand", "LeftForeArm", (0.25, 0, 0), ROT), ("RightArm", "Neck", (-0.125, 0, 0), ROT),
+    ]
+
+
+def small_clip(path, tree: list, foot: float) -> None:
+    """Two frames in the rest pose (every channel 0), the hips' End Site ``foot`` below them."""
+    values = {n: np.zeros((2, len(c))) for n, _, _, c in tree}
+    path.write_text(bvh_text(values, tree=tree, end_sites={"Hips": (0, -foot, 0)}))
+
+
+@pytest.mark.parametrize("foot, height", [(0.5, 1.0), (1.9, 2.4)])
+def test_bvh_units_accept_a_standing_height_of_exactly_1_0_and_2_4_m(tmp_path, foot, height):
+    """The documented range 1.0..2.4 m includes its ends: a metre clip whose head is 0.5 m above the
+    hips and whose lowest point ``foot`` below them reads in metres, with the note saying so."""
+    assert 0.5 + foot == height  # exact in binary: the rest pose's height is the boundary itself
+    path = tmp_path / "edge.bvh"
+    small_clip(path, small_tree(), foot)
+    session = read_session(path, HERB)
+    assert session.metadata["bvh_scale_m"] == "1.0"
+    assert f"BVH unit: m (1 m per unit), chosen from the rest pose's height of {height:g} units = {height:.2f} m; --bvh-scale overrides" in session.warnings
+
+
+NEAREST = "the nearest to a 1.7 m person); pass --bvh-scale (metres per unit, or one of m, cm, mm, in, cmu)"
+
+
+@pytest.mark.parametrize("tree, foot, why", [
+    (small_tree(), 0.49, f"cannot tell the BVH unit: the rest pose is 0.99 units tall (0.99 m in m, {NEAREST}"),
+    (small_tree(), 1.95, f"cannot tell the BVH unit: the rest pose is 2.45 units tall (2.45 m in m, {NEAREST}"),
+    ([(n, "Hips" if p == "Neck" else p, o, c) for n, p, o, c in small_tree(head_name="Skull") if n != "Neck"],  # no Neck
+     1.2, "no Head or Neck joint to find the clip's up axis"),
+    (small_tree(head=(0, -0.375, 0)), 1.2, "the rest pose's head is at the root; cannot find the up axis"),
+], ids=["too short", "too tall", "no head or neck", "head at the root"])
+def test_bvh_height_and_up_axis_errors_are_one_line_naming_the_file(tmp_path, tree, foot, why):
+    path = tmp_path / "odd.bvh"
+    small_clip(path, tree, foot)
+    with pytest.raises(RetargetError) as caught:
+        read_session(path, HERB)
+    assert str(caught.value) == f"{path}: {why}"
+
+
+@pytest.mark.parametrize("head_name", ["Head", "Skull"])
+def test_bvh_up_axis_is_hips_to_head_else_hips_to_neck(tmp_path, head_name):
+    """The neck leans 0.125 m forward, the head sits straight above the hips: with a Head the hips-to-head
+    line becomes the sensor's z (the neck forward of it, towards the sensor: -x); a clip with no joint named
+    Head (here ``Skull``) falls back to the hips-to-neck line."""
+    path = tmp_path / "lean.bvh"
+    small_clip(path, small_tree(neck=(0, 0.375, 0.125), head=(0, 0.125, -0.125), head_name=head_name), 1.2)
+    session = read_session(path, HERB)
+    j = {name: k for k, name in enumerate(SKELETON_JOINTS)}
+    rise = session.positions[:, j["neck"]] - session.positions[:, j["torso"]]
+    if head_name == "Head":
+        np.testing.assert_allclose(session.positions[:, j["head"]] - session.positions[:, j["torso"]], [[0, 0, 0.5]] * 2, atol=1e-12)
+        np.testing.assert_allclose(rise, [[-0.125, 0, 0.375]] * 2, atol=1e-12)
+    else:
+        assert np.isnan(session.positions[:, j["head"]]).all()
+        np.testing.assert_allclose(rise, [[0, 0, np.hypot(0.375, 0.125)]] * 2, atol=1e-12)
