@@ -14,6 +14,8 @@ import pytest
 from foxglove.channels import FrameTransformChannel, FrameTransformsChannel, JointStatesChannel
 from foxglove.messages import FrameTransform, FrameTransforms, JointState, JointStates, Quaternion, Timestamp, Vector3
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+from google.protobuf.message import DecodeError as ProtobufDecodeError
+from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Schema
 from mcap.writer import Writer
@@ -435,6 +437,56 @@ def test_a_joint_states_schema_without_position_presence_goes_to_protobuf(tmp_pa
     assert list(names) == ["/j1", "/j2"] and list(positions) == [0.5, 0.0]
 
 
+def _name_is_7(files):
+    _field(files, "JointState", "name").number = 7
+
+
+def test_a_first_joint_states_message_without_joints_does_not_hide_position_presence(tmp_path):
+    """Presence of the optional position is learnt from the first message with joints: a joint given
+    without a position then reads NaN (not given), not protobuf's default 0.0, on the generic path."""
+    schema = sdk_records(tmp_path / "sdk.mcap", lambda c: JointStatesChannel("/x", context=c).log(
+        JointStates(joints=[JointState(name="a", position=1.0)])))[0][0]
+    data = other_layout(schema, _name_is_7)  # another layout, position still optional
+    message_class = classes_of(data, "foxglove.JointStates")
+    decode = protobuf.joints(Schema(id=1, name=schema.name, encoding="protobuf", data=data))
+    assert decode.wire is None
+    assert [list(part) for part in decode(message_class().SerializeToString())] == [[], []]
+    message = message_class()
+    message.joints.add(name="/j1", position=0.5)
+    message.joints.add(name="/j2")
+    names, positions = decode(message.SerializeToString())
+    assert list(names) == ["/j1", "/j2"] and positions[0] == 0.5 and np.isnan(positions[1])
+
+
+def library_error(call, types) -> str:
+    """``<type>: <message>`` of what ``call()`` raises, one of ``types`` (the library's own words)."""
+    with pytest.raises(types) as info:
+        call()
+    return f"{type(info.value).__name__}: {info.value}"
+
+
+def _missing_dependency() -> bytes:
+    file = descriptor_pb2.FileDescriptorProto(name="a.proto", package="foxglove", dependency=["missing.proto"])
+    return descriptor_pb2.FileDescriptorSet(file=[file]).SerializeToString()
+
+
+@pytest.mark.parametrize("case", ["corrupt", "type missing", "dependency missing"])
+def test_a_protobuf_schema_that_cannot_be_built_is_one_line_naming_topic_and_library_error(tmp_path, monkeypatch, capsys, case):
+    data = {"corrupt": b"\x00", "type missing": b"", "dependency missing": _missing_dependency()}[case]
+    schema = Schema(id=1, name="foxglove.FrameTransforms", encoding="protobuf", data=data)
+    reason = library_error(lambda: DecoderFactory().decoder_for("protobuf", schema), (ProtobufDecodeError, McapError, TypeError))
+    path = tmp_path / "schema.mcap"
+    with open(path, "wb") as handle:
+        writer = Writer(handle)
+        writer.start()
+        channel = writer.register_channel("/skeleton", "protobuf", writer.register_schema(schema.name, "protobuf", data))
+        writer.add_message(channel, log_time=T0, publish_time=T0, data=b"\x0a\x00")
+        writer.finish()
+    code, out, err = run_cli(monkeypatch, capsys, "inspect", path, "--config", "herb")
+    assert (code, out) == (2, "")
+    assert err == f"error: {path}: topic /skeleton: cannot build protobuf schema 'foxglove.FrameTransforms' ({reason})\n"
+
+
 def tracker_records(tmp_path) -> dict:
     """One message of each kind as a tracker writes them with the SDK (timestamps, rotations)."""
     stamp = Timestamp(sec=1_700_000_123, nsec=456_789_012)
@@ -506,23 +558,33 @@ def test_any_byte_one_up_or_down_reads_as_protobuf_reads_it_or_is_a_decode_error
     assert 0 < sum(outcomes) < len(outcomes)
 
 
-def test_a_truncated_protobuf_message_is_one_line_through_the_cli(tmp_path, monkeypatch, capsys):
+@pytest.mark.parametrize("layout", ["standard", "other"])
+def test_a_truncated_protobuf_message_is_one_line_through_the_cli(tmp_path, monkeypatch, capsys, layout):
+    """The whole line: file, topic, message index, schema and protobuf's own error (type: message),
+    for the SDK's layout (wire reader, then protobuf) and another one (protobuf only)."""
     good = tmp_path / "good.mcap"
     write_sdk(good, skeleton_of(truth(6)), "whole")
     with open(good, "rb") as handle:
         items = list(make_reader(handle).iter_messages())
+    schema_data = items[0][0].data if layout == "standard" else other_layout(items[0][0], _child_is_7)
+    message_class = classes_of(schema_data, "foxglove.FrameTransforms")
+    messages = [message_class.FromString(m.data) for _, _, m in items] if layout == "other" else None
     bad = tmp_path / "bad.mcap"
     with open(bad, "wb") as handle:
         writer = Writer(handle)
         writer.start()
-        channel = writer.register_channel("/skeleton", "protobuf", writer.register_schema(items[0][0].name, "protobuf", items[0][0].data))
+        channel = writer.register_channel("/skeleton", "protobuf", writer.register_schema(items[0][0].name, "protobuf", schema_data))
         for k, (_, _, message) in enumerate(items):
-            data = message.data[: len(message.data) // 2 + 3] if k == 4 else message.data
+            data = message.data if messages is None else messages[k].SerializeToString()
+            if k == 4:
+                data = cut = data[: len(data) // 2 + 3]
             writer.add_message(channel, log_time=message.log_time, publish_time=message.log_time, data=data)
         writer.finish()
+    reason = library_error(lambda: message_class.FromString(cut), ProtobufDecodeError)
     code, out, err = run_cli(monkeypatch, capsys, "inspect", bad, "--config", "herb")
-    assert code == 2 and out == "" and err.count("\n") == 1 and "Traceback" not in err, err
-    assert "topic /skeleton message 4 does not match schema foxglove.FrameTransforms" in err
+    assert (code, out) == (2, "")
+    assert err == (f"error: {bad}: topic /skeleton message 4 does not match schema foxglove.FrameTransforms "
+                   f"(protobuf decoding failed ({reason}))\n")
 
 
 # A tiny protobuf encoder (the wire format's own rules), for messages with fields the SDK never writes.
