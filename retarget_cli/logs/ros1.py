@@ -8,6 +8,9 @@ path: ``transforms[].child_frame_id``, ``.header.frame_id``, ``.transform.transl
 ``name[]``, ``position[]`` (radians). ``msgtype`` may be spelled ``pkg/Type`` or ``pkg/msg/Type``.
 A ``TFMessage`` whose definition has exactly the standard fields (``standard_tf``) is read by a small
 ``struct`` reader instead (the skeleton stream is every message of a bag's /tf; as ``cdr.py`` for ROS 2).
+Frame names that are not valid UTF-8 differ between the two paths: the ``struct`` reader replaces each
+bad run with U+FFFD, as ``cdr.py`` and the BVH reader do (the name then matches no skeleton joint and
+is listed among the ignored frame names), while rosbags refuses the message (a one-line DecodeError).
 """
 
 from __future__ import annotations
