@@ -245,3 +245,34 @@ def test_mean_interval_is_the_t_interval() -> None:
     assert (interval.mean, interval.n) == (pytest.approx(values.mean()), 5)
     assert interval.low == pytest.approx(lo) and interval.high == pytest.approx(hi)
     assert np.isnan(mean_interval(np.array([np.nan])).mean)
+
+
+_NAN_CELL = np.ones((3, 2, 2))
+_NAN_CELL[1, 0, 1] = np.nan  # one subject's missing cell
+
+# (call, the whole ValueError message): the study reports these to the user as they are, so the
+# shape or the input that is wrong must be named exactly (the shapes are numpy's tuples, by hand).
+BAD_STATS_INPUT = [
+    (lambda: rm_anova_two_way(np.ones((2, 2))), "need scores of shape (n >= 2, a >= 2, b >= 2), got (2, 2)"),
+    (lambda: rm_anova_two_way(np.ones((1, 2, 2))), "need scores of shape (n >= 2, a >= 2, b >= 2), got (1, 2, 2)"),
+    (lambda: rm_anova_two_way(np.ones((3, 1, 2))), "need scores of shape (n >= 2, a >= 2, b >= 2), got (3, 1, 2)"),
+    (lambda: rm_anova_two_way(_NAN_CELL), "scores must be finite (no missing cells)"),
+    (lambda: rm_anova_two_way(np.where(_NAN_CELL == 1, 1.0, np.inf)), "scores must be finite (no missing cells)"),
+    (lambda: non_inferiority([1.0], [1.0]), "need two paired 1-D samples of equal length >= 2, got (1,) and (1,)"),
+    (lambda: non_inferiority([1.0, 2.0, 3.0], [1.0, 2.0]),
+     "need two paired 1-D samples of equal length >= 2, got (3,) and (2,)"),
+    (lambda: exact_non_inferiority([], []), "need two paired 1-D samples of equal length >= 1, got (0,) and (0,)"),
+    (lambda: exact_non_inferiority([1.0, np.nan], [1.0, 2.0]), "scores must be finite"),
+    (lambda: wilson_interval(4, 3), "need 0 <= successes <= trials, got 4 of 3"),
+    (lambda: wilson_interval(-1, 3), "need 0 <= successes <= trials, got -1 of 3"),
+    (lambda: paired_comparison([[1.0]], [[1.0]]), "need two paired 1-D samples of equal length >= 1, got (1, 1) and (1, 1)"),
+    (lambda: paired_comparison([1.0, 2.0], [np.inf, 2.0]), "metrics must be finite"),
+]
+
+
+@pytest.mark.parametrize("index", range(len(BAD_STATS_INPUT)))
+def test_unusable_input_is_refused_with_the_whole_message(index: int) -> None:
+    call, message = BAD_STATS_INPUT[index]
+    with pytest.raises(ValueError) as caught:
+        call()
+    assert str(caught.value) == message
