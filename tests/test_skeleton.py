@@ -268,3 +268,21 @@ def test_body_centred_coordinates_make_the_left_right_check_inconclusive() -> No
     assert not result.labels_swapped
     assert any("inconclusive" in note for note in result.notes)
     assert np.allclose(result.values, decompose(points).values, atol=1e-9)
+
+
+def test_the_left_right_check_judges_each_frame_by_its_own_distance_from_the_spine() -> None:
+    """Frames from a sensor 2 m in front are judged; frames whose origin lies only 0.1 m behind the
+    operator's spine are not (below MIN_SENSOR_DISTANCE_M = 0.3 m), however many they are: one
+    session with both is not swapped, and no frame is reported as facing away."""
+    q = random_configs(80, seed=8)[:40]
+    points = skeleton_from_wam(q)  # yaw 0.3: the operator's forward is Rz(pi + 0.3) e_x in the sensor frame
+    forward = np.array([np.cos(np.pi + 0.3), np.sin(np.pi + 0.3), 0.0])
+    shoulders = 0.5 * (points[:, SKELETON_JOINTS.index("left_shoulder")] + points[:, SKELETON_JOINTS.index("right_shoulder")])
+    near = points - shoulders[:, None, :] + 0.1 * forward  # the origin 0.1 m behind the shoulders' midpoint
+    mixed = np.concatenate([points[:10], near[10:]])  # 10 judged frames facing the sensor, 30 unjudged behind
+    result = decompose(mixed)
+    assert not result.labels_swapped
+    assert not any("face away" in note or "swapped" in note or "inconclusive" in note for note in result.notes)
+    np.testing.assert_allclose(result.values, decompose(points).values, atol=1e-9)  # a shift moves no angle
+    # the premise: alone, the near frames cannot be judged
+    assert any("inconclusive" in note for note in decompose(near[10:]).notes)
