@@ -5,6 +5,9 @@ Guarantees:
 - Human-readable YAML, deterministic: the same training inputs give byte-identical files (keys in a
   fixed order, no creation time unless asked for, floats written with ``repr`` precision so that a
   reloaded model predicts bit-for-bit what the saved one did).
+- The text's look: a list or mapping that holds only plain values (a vector, a matrix row, an
+  example's targets, a snapshot step, a report row) is one line in YAML flow style
+  (``x: [3.14, 0.1, -0.2, 1.0]``), however long (never wrapped); the rest is block style, one key a line.
 - Self-contained: the prior is stored by content (a linear prior's matrix and bias; a model used as
   prior with its own prior and terms, recursively), so a model loads without its config or log.
 - ``load_model`` checks ``schema``/``version`` and every key it needs and refuses anything else

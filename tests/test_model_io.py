@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 from pathlib import Path
 
@@ -118,12 +119,17 @@ def test_floats_are_written_repr_exact() -> None:
 
 
 def test_non_models_are_refused(tmp_path: Path) -> None:
+    """The whole one-line message of each file that is not a model at all."""
     (tmp_path / "list.yaml").write_text("- 1\n- 2\n")
-    (tmp_path / "binary.yaml").write_bytes(b"\x89PNG\x00\xff")
-    for name, needle in (("list.yaml", "not a retarget model"), ("binary.yaml", "not a YAML model file"),
-                         ("missing.yaml", "cannot read model")):
-        with pytest.raises(RetargetError, match=needle):
+    (tmp_path / "number.yaml").write_text("7\n")
+    (tmp_path / "binary.yaml").write_bytes(b"\x89PNG\x00\xff")  # 0x89 cannot start a UTF-8 character
+    for name, problem in (("list.yaml", "not a retarget model (expected a mapping with 'schema: retarget.model')"),
+                          ("number.yaml", "not a retarget model (expected a mapping with 'schema: retarget.model')"),
+                          ("binary.yaml", "not a YAML model file (not UTF-8 text: byte 0, line 1)"),
+                          ("missing.yaml", "cannot read model (No such file or directory)")):
+        with pytest.raises(RetargetError) as err:
             load_model(tmp_path / name)
+        assert str(err.value) == f"{tmp_path / name}: {problem}"
 
 
 def test_a_model_for_another_robot_is_refused(tmp_path: Path) -> None:
@@ -131,8 +137,66 @@ def test_a_model_for_another_robot_is_refused(tmp_path: Path) -> None:
     model = load_model(tmp_path / "m.yaml")
     check_robot(model, CONFIG)
     check_robot(model, load_robot_config("herb_unnatural"))  # the same robot with another default prior
-    with pytest.raises(RetargetError, match="model made for robot 'herb', not 'iiwa14'; pass --config herb"):
-        check_robot(model, load_robot_config("iiwa14"))
+
+
+# (the config replay is given, the whole one-line message): another robot names the model's robot
+# and the flag to pass; a config of the model's name whose arm joints changed lists both joint lists
+# in order, comma-separated (the model's as written by save_model: CONFIG.arm_joints).
+OTHER_ROBOT = [
+    (lambda: load_robot_config("iiwa14"),
+     "model made for robot 'herb', not 'iiwa14'; pass --config herb or train a model for iiwa14"),
+    (lambda: dataclasses.replace(CONFIG, arm_joints=("/j1", "/j2", "/j3", "/j4", "/j5", "/j6", "/wrist")),
+     "'robot.joint_names' /j1, /j2, /j3, /j4, /j5, /j6, /j7 differ from config 'herb' "
+     "(/j1, /j2, /j3, /j4, /j5, /j6, /wrist)"),
+    (lambda: dataclasses.replace(CONFIG, arm_joints=("/j2", "/j1", "/j3", "/j4", "/j5", "/j6", "/j7")),
+     "'robot.joint_names' /j1, /j2, /j3, /j4, /j5, /j6, /j7 differ from config 'herb' "
+     "(/j2, /j1, /j3, /j4, /j5, /j6, /j7)"),  # the same joints in another order map columns wrongly
+]
+
+
+@pytest.mark.parametrize("index", range(len(OTHER_ROBOT)))
+def test_a_model_for_another_robot_or_other_joints_is_refused_with_the_whole_message(tmp_path: Path,
+                                                                                    index: int) -> None:
+    save_model(tmp_path / "m.yaml", trained("online"), CONFIG, make_provenance(CONFIG, None))
+    model = load_model(tmp_path / "m.yaml")
+    config, problem = OTHER_ROBOT[index]
+    with pytest.raises(RetargetError) as err:
+        check_robot(model, config())
+    assert str(err.value) == f"{tmp_path / 'm.yaml'}: {problem}"
+
+
+def test_stepwise_replay_of_a_batch_model_is_refused_with_the_whole_message(tmp_path: Path) -> None:
+    save_model(tmp_path / "m.yaml", trained("batch"), CONFIG, make_provenance(CONFIG, None))
+    model = load_model(tmp_path / "m.yaml")
+    assert model.snapshots is None  # batch training keeps no function per example
+    with pytest.raises(RetargetError) as err:
+        model.stepwise_predict(PROBE, PROBE_TIMES)
+    assert str(err.value) == f"{tmp_path / 'm.yaml'}: trained in batch mode, it has no snapshots for --stepwise"
+
+
+def test_short_lists_and_mappings_are_written_on_one_line_in_flow_style() -> None:
+    """The documented look of the file (module docstring): a list or mapping of plain values is one
+    line in YAML flow style, however long; nesting is block style. Expected lines are spelled here from
+    the inputs (floats as repr, which YAML writes unchanged for these values)."""
+    result = train(SMALL, UP, TrainingSettings.from_kernel_defaults(CONFIG.kernel), curvature_search=False)
+    lines = dump_model(result, CONFIG, make_provenance(CONFIG, None)).splitlines()
+
+    def flow(values) -> str:
+        return "[" + ", ".join(repr(float(v)) for v in values) + "]"
+
+    joints = "[" + ", ".join(CONFIG.arm_joints) + "]"
+    assert f"  joint_names: {joints}" in lines  # robot.joint_names, and prior.joint_names alike
+    assert "  inputs: [shoulder_yaw, shoulder_pitch, upper_arm_twist, elbow]" in lines
+    assert f"  bias: {flow(UP.bias)}" in lines
+    assert all(f"  - {flow(row)}" in lines for row in UP.matrix)  # a matrix: one row a line
+    for x in SMALL.x:
+        assert f"  x: {flow(x)}" in lines
+    first_targets = "{" + ", ".join(f"{j}: {float(t)!r}" for j, t in zip(CONFIG.arm_joints, SMALL.targets[0])) + "}"
+    assert f"  targets: {first_targets}" in lines
+    assert "  - {examples: 0, number: null, time_ns: null, first: 0, stop: 0, scale: 1.0}" in lines
+    assert "  options: {}" in lines and "  notes: []" in lines
+    block = lines.index("  centres:")  # (m, 4) centres: block list, one flow row per term
+    assert all(line.startswith("  - [") and line.count(",") == 3 for line in lines[block + 1:block + 5])
 
 
 def test_a_model_as_prior_round_trips_with_its_own_terms(tmp_path: Path) -> None:
@@ -362,3 +426,36 @@ def test_the_layout_variants_load_unedited(layout_docs, tmp_path: Path) -> None:
         path = tmp_path / f"{name}.yaml"
         _write_doc(path, doc)
         load_model(path)
+
+
+# (variant, key path, value, the whole message after "<file>: "): values of the right type that the
+# training settings or the learner refuse; the file's block is named, then the reason in brackets.
+REFUSED_BLOCKS = [
+    ("curvature", "training.mode", "sideways", "'training' is invalid (--mode is 'sideways'; valid: online, batch)"),
+    ("curvature", "training.policy", "splines",
+     "'training' is invalid (--kernel is 'splines'; valid: fixed-width, fixed-curvature)"),
+    ("curvature", "training.learning_rate", 0,
+     "'training' is invalid (--learning-rate must be a finite number > 0, got 0)"),
+    ("curvature", "training.learning_rate", 1.5, "'training' is invalid (--learning-rate must be in (0, 1], got 1.5)"),
+    ("curvature", "training.budget", 0, "'training' is invalid (--budget must be a whole number >= 1, got 0)"),
+    ("curvature", "offset.widths", [-1.0, 1.0, 1.0, 1.0], "'offset' cannot be rebuilt (widths must be > 0)"),
+    ("model-prior", "prior.offset.widths", [1.0, 1.0, 1.0, -1.0],
+     "'prior.offset' cannot be rebuilt (widths must be > 0)"),
+]
+
+
+@pytest.mark.parametrize("variant, key, value, message", REFUSED_BLOCKS)
+def test_settings_and_terms_that_cannot_be_used_name_their_block(layout_docs, tmp_path: Path, variant: str,
+                                                                 key: str, value, message: str) -> None:
+    doc = copy.deepcopy(layout_docs[variant])
+    *parents, last = _key_parts(key)
+    container = doc
+    for part in parents:
+        container = container[part]
+    assert last in container  # an edit of a key the writer writes, not a new one
+    container[last] = value
+    path = tmp_path / "broken.yaml"
+    _write_doc(path, doc)
+    with pytest.raises(RetargetError) as err:
+        load_model(path)
+    assert str(err.value) == f"{path}: {message}"
