@@ -175,14 +175,14 @@ def test_fk_of_a_gap_frame_is_nan_and_leaves_other_frames_alone():
 
 
 def test_a_urdf_that_does_not_parse_is_a_one_line_error(tmp_path):
+    """Malformed XML gives expat's reason and place: the unclosed ``<joint`` starts line 2, column 0."""
     broken = tmp_path / "broken.urdf"
     broken.write_text("<robot name='x'><link name='a'>\n<joint")
     config = load_robot_config(_config_with(tmp_path, urdf=str(broken)))
     for load in (joint_limits, load_robot):
         with pytest.raises(RetargetError) as caught:
             load(config)
-        message = str(caught.value)
-        assert "broken.urdf" in message and "does not parse" in message and "\n" not in message
+        assert str(caught.value) == f"{broken}: URDF does not parse (unclosed token: line 2, column 0)"
 
 
 @pytest.mark.parametrize(("pattern", "replacement", "loads", "message"), [
@@ -206,26 +206,31 @@ def test_unusable_joint_limits_and_axes_are_one_line_errors(tmp_path, pattern, r
         assert str(caught.value).startswith(f"{edited}: ") and message in str(caught.value)
 
 
-def test_an_arm_joint_missing_from_the_urdf_lists_the_valid_joints(tmp_path):
-    joints = [f"/j{i}" for i in range(1, 7)] + ["/j9"]
-    priors = {"natural": {"joints": {j: {"constant": 0.0} for j in joints}}}
-    config = load_robot_config(_config_with(tmp_path, arm_joints=joints, priors=priors))
+HERB_LINKS = "/wam_base, /wam1, /wam2, /wam3, /wam4, /wam5, /wam6, /wam7, /wam_tool"  # the URDF's, in its order
+HERB_JOINTS = "/j1, /j2, /j3, /j4, /j5, /j6, /j7"  # its movable joints (/wam_tool_plate is fixed)
+
+# (config overrides, the whole one-line message; <config> is the edited config, <urdf> HERB's URDF):
+# a config naming what the URDF does not have, or naming it in the wrong order, lists what is valid.
+CONFIG_MISMATCHES = [
+    (dict(arm_joints=["/j1", "/j2", "/j3", "/j4", "/j5", "/j6", "/j9"],
+          priors={"natural": {"joints": {j: {"constant": 0.0} for j in ["/j1", "/j2", "/j3", "/j4", "/j5", "/j6", "/j9"]}}}),
+     f"<config>: joint '/j9' not in <urdf>; valid joints: {HERB_JOINTS}"),
+    (dict(end_effector_link="/wam8"), f"<config>: end_effector_link '/wam8' not in <urdf>; valid links: {HERB_LINKS}"),
+    (dict(base_link="/world"), f"<config>: base_link '/world' not in <urdf>; valid links: {HERB_LINKS}"),
+    (dict(arm_joints=["/j2", "/j1", "/j3", "/j4", "/j5", "/j6", "/j7"]),
+     f"<config>: 'arm_joints' must list the chain's joints base to tip: {HERB_JOINTS}"),
+]
+
+
+@pytest.mark.parametrize("index", range(len(CONFIG_MISMATCHES)))
+def test_a_config_that_does_not_match_its_urdf_lists_the_valid_names(tmp_path, index):
+    overrides, message = CONFIG_MISMATCHES[index]
+    config = load_robot_config(_config_with(tmp_path, **overrides))
+    expected = message.replace("<config>", str(config.path)).replace("<urdf>", str(config.urdf))
     for load in (joint_limits, load_robot):
-        with pytest.raises(RetargetError, match=r"'/j9'.*valid joints: /j1, /j2, /j3, /j4, /j5, /j6, /j7"):
+        with pytest.raises(RetargetError) as caught:
             load(config)
-
-
-def test_an_unknown_link_lists_the_valid_links(tmp_path):
-    config = load_robot_config(_config_with(tmp_path, end_effector_link="/wam8"))
-    with pytest.raises(RetargetError, match=r"end_effector_link '/wam8'.*valid links: /wam_base, /wam1,"):
-        load_robot(config)
-
-
-def test_arm_joints_out_of_chain_order_are_rejected(tmp_path):
-    joints = ["/j2", "/j1", "/j3", "/j4", "/j5", "/j6", "/j7"]
-    config = load_robot_config(_config_with(tmp_path, arm_joints=joints))
-    with pytest.raises(RetargetError, match="base to tip: /j1, /j2"):
-        load_robot(config)
+        assert str(caught.value) == expected
 
 
 # --------------------------------------------------------------------------- natural priors

@@ -47,40 +47,64 @@ def _add_link(text: str) -> str:
     return text.replace("</robot>", '  <link name="/wam3"/>\n</robot>')
 
 
-# (edit, words the one-line message must hold besides the URDF's path)
+# (edit, the whole one-line message, by hand from the edit and herb.yaml: <urdf> is the edited URDF's
+# path, <config> the config's). HERB's URDF: links /wam_base, /wam1 .. /wam7, /wam_tool in this order,
+# joints /j1 .. /j7 (revolute, /jk from /wam{k-1} to /wamk) and the fixed /wam_tool_plate; herb.yaml's
+# chain runs from base_link /wam_base to end_effector_link /wam7.
 CASES = {
     # /j1 hangs /wam1 below /wam3: /wam1 -> /wam2 -> /wam3 -> /wam1 never reaches /wam_base
     "cycle": (_sub(r'<parent link="/wam_base"/>', '<parent link="/wam3"/>'),
-              ("end_effector_link '/wam7' loops back to link", "'/wam_base'")),
+              "<urdf>: the chain up from end_effector_link '/wam7' loops back to link '/wam3' (through joint "
+              "'/j1') without reaching base_link '/wam_base'"),
     "axis with 2 components": (_sub(r'<axis xyz="0 0 1"/>', '<axis xyz="0 1"/>'),
-                               ("joint '/j1' <axis xyz>", "needs 3 numbers, not 2")),
+                               "<urdf>: joint '/j1' <axis xyz> is '0 1': it needs 3 numbers, not 2"),
     "axis with 4 components": (_sub(r'<axis xyz="0 0 1"/>', '<axis xyz="0 0 1 0"/>'),
-                               ("joint '/j1' <axis xyz>", "needs 3 numbers, not 4")),
-    "zero axis": (_sub(r'<axis xyz="0 0 1"/>', '<axis xyz="0 0 0"/>'), ("joint '/j1' has axis [0.0, 0.0, 0.0]",)),
+                               "<urdf>: joint '/j1' <axis xyz> is '0 0 1 0': it needs 3 numbers, not 4"),
+    "axis not numbers": (_sub(r'<axis xyz="0 0 1"/>', '<axis xyz="0 0 z"/>'),
+                         "<urdf>: joint '/j1' <axis xyz> is '0 0 z': not numbers"),
+    "zero axis": (_sub(r'<axis xyz="0 0 1"/>', '<axis xyz="0 0 0"/>'),
+                  "<urdf>: joint '/j1' has axis [0.0, 0.0, 0.0]; it needs a non-zero direction"),
     "NaN origin": (_sub(r'xyz="0.22 0.14 0.346"', 'xyz="0.22 nan 0.346"'),
-                   ("joint '/j1' <origin xyz> is '0.22 nan 0.346'", "finite")),
+                   "<urdf>: joint '/j1' <origin xyz> is '0.22 nan 0.346': its components must be finite"),
     "infinite rpy": (_sub(r'(?s)(<joint name="/j3".*?rpy=")[^"]*"', r'\g<1>0 inf 0"'),
-                     ("joint '/j3' <origin rpy>", "finite")),
+                     "<urdf>: joint '/j3' <origin rpy> is '0 inf 0': its components must be finite"),
     "NaN visual origin": (_sub(r'<origin xyz="0 0 -0.05"', '<origin xyz="0 0 nan"'),
-                          ("link '/wam1' visual 0 <origin xyz>", "finite")),
-    "duplicate joint": (_sub(r'name="/j7"', 'name="/j6"'), ("joint '/j6' is defined twice",)),
-    "duplicate link": (_add_link, ("link '/wam3' is defined twice",)),
+                          "<urdf>: link '/wam1' visual 0 <origin xyz> is '0 0 nan': its components must be finite"),
+    "duplicate joint": (_sub(r'name="/j7"', 'name="/j6"'),
+                        "<urdf>: joint '/j6' is defined twice; joint names must be unique"),
+    "duplicate link": (_add_link, "<urdf>: link '/wam3' is defined twice; link names must be unique"),
+    "unnamed link": (_sub(r'<link name="/wam3">', '<link>'), "<urdf>: <link> number 3 has no name"),
     "fixed arm joint": (_sub(r'(<joint name="/j4" type=)"revolute"', r'\1"fixed"'),
-                        ("arm joint '/j4' is 'fixed'", "must be movable")),
+                        "<config>: arm joint '/j4' is 'fixed' in <urdf>; arm joints must be movable "
+                        "(revolute, continuous, prismatic)"),
+    "floating arm joint": (_sub(r'(<joint name="/j4" type=)"revolute"', r'\1"floating"'),
+                           "<urdf>: joint '/j4' has type 'floating'; supported: revolute, continuous, prismatic, fixed"),
+    "joint without type": (_sub(r'(<joint name="/j2") type="revolute"', r'\1'), "<urdf>: joint '/j2' has no type"),
+    "joint without parent": (_sub(r'<parent link="/wam1"/>', ''), "<urdf>: joint '/j2' has no <parent link=...>"),
+    "link with two parents": (_sub(r'<child link="/wam2"/>', '<child link="/wam1"/>'),
+                              "<urdf>: link '/wam1' is the child of two joints ('/j1' and '/j2'); a URDF is a tree"),
     "box with 2 sizes": (_sub(r'<box size="0.24 0.24 0.346"/>', '<box size="0.24 0.24"/>'),
-                         ("link '/wam_base' visual 0 <box size> is '0.24 0.24'", "3 finite numbers")),
+                         "<urdf>: link '/wam_base' visual 0 <box size> is '0.24 0.24': it needs 3 finite numbers >= 0"),
+    "negative cylinder radius": (_sub(r'radius="0.09"', 'radius="-0.09"'),
+                                 "<urdf>: link '/wam1' visual 0 <cylinder radius> is '-0.09': it needs 1 finite "
+                                 "number >= 0"),
     "mesh scale with 2 numbers": (_sub(r'<cylinder radius="0.09" length="0.10"/>',
                                        '<mesh filename="m.stl" scale="1 2"/>'),
-                                  ("link '/wam1' visual 0 <mesh scale> is '1 2'", "1 or 3 finite numbers")),
+                                  "<urdf>: link '/wam1' visual 0 <mesh scale> is '1 2': it needs 1 or 3 finite numbers"),
+    "mesh without filename": (_sub(r'<cylinder radius="0.09" length="0.10"/>', '<mesh/>'),
+                              "<urdf>: link '/wam1' visual 0 <mesh> has no filename"),
     "undefined child link": (_sub(r'<child link="/wam7"/>', '<child link="/wam8"/>'),
-                             ("joint '/j7': child link '/wam8' is not defined",)),
+                             "<urdf>: joint '/j7': child link '/wam8' is not defined (no <link name='/wam8'>)"),
+    "root element not robot": (lambda text: text.replace("<robot name=", "<model name=").replace("</robot>", "</model>"),
+                               "<urdf>: URDF does not parse (root element is <model>, not <robot>)"),
 }
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_each_broken_urdf_is_the_same_one_line_error_from_every_loader(tmp_path, case):
-    """check_urdf (inspect, train), joint_limits and load_robot (replay) refuse alike, in one line."""
-    edit, words = CASES[case]
+    """check_urdf (inspect, train), joint_limits and load_robot (replay) refuse alike, in one line,
+    the whole of which is the table's."""
+    edit, message = CASES[case]
     config_path, urdf = _bad_config(tmp_path, edit)
     config = load_robot_config(config_path)
     messages = []
@@ -88,11 +112,7 @@ def test_each_broken_urdf_is_the_same_one_line_error_from_every_loader(tmp_path,
         with pytest.raises(RetargetError) as caught:
             load(config)
         messages.append(str(caught.value))
-    assert len(set(messages)) == 1, messages
-    message = messages[0]
-    assert "\n" not in message and str(urdf) in message, message
-    for word in words:
-        assert word in message, message
+    assert messages == [message.replace("<urdf>", str(urdf)).replace("<config>", str(config_path))] * 3
 
 
 def test_a_valid_urdf_passes_and_its_limits_and_chain_are_the_files(tmp_path):
