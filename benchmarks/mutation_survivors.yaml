@@ -123,3 +123,24 @@ retarget_cli.logs.ros1.x_read_tf_message__mutmut_41:
 retarget_cli.logs.ros1.x_skeleton__mutmut_11:
   kind: open
   why: "now killed by tests/test_logs_bags.py::test_a_ros1_type_decodes_under_either_spelling_with_same_package_fields (a nonstandard TFMessage definition goes to the generic decoder) (checked by planting the edit by hand); added after this run, so mutmut's verdict here predates it"
+retarget_cli.model_io.x_check_robot__mutmut_14:
+  kind: open
+  why: "now killed by tests/test_model_io.py::test_a_model_for_another_robot_or_other_joints_is_refused_with_the_whole_message (the whole message, both joint lists; checked by planting the edit); added after this run, so mutmut's verdict here predates it"
+retarget_cli.model_io.x_dump_model__mutmut_57:
+  kind: open
+  why: "now killed by tests/test_model_io.py::test_short_lists_and_mappings_are_written_on_one_line_in_flow_style (the file's documented look, now in model_io's docstring; checked by planting the edit); added after this run, so mutmut's verdict here predates it"
+retarget_cli.model_io.xǁModelǁstepwise_predict__mutmut_2:
+  kind: open
+  why: "now killed by tests/test_model_io.py::test_stepwise_replay_of_a_batch_model_is_refused_with_the_whole_message (checked by planting RetargetError(None)); added after this run, so mutmut's verdict here predates it"
+retarget_cli.robot.x__strict_xml__mutmut_7:
+  kind: open
+  why: "now killed by tests/test_urdf_check.py::test_each_broken_urdf_is_the_same_one_line_error_from_every_loader[root element not robot] (every URDF check's whole message; checked by planting RetargetError(None)); added after this run, so mutmut's verdict here predates it"
+retarget_cli.skeleton.x__facing__mutmut_28:
+  kind: open
+  why: "now killed by tests/test_skeleton.py::test_the_left_right_check_judges_each_frame_by_its_own_distance_from_the_spine (checked by planting the edit: one norm over all frames judged the near ones and swapped the labels); added after this run, so mutmut's verdict here predates it"
+retarget_cli.skeleton.x_operator_skeleton__mutmut_209:
+  kind: equivalent
+  why: "centre is a float64 array, so centre + np.asarray(body_shift) is float64 for any real numeric body_shift (int, bool, float32: checked, bit-identical to the float version); only non-numeric input (strings, Decimal) would differ"
+retarget_cli.study_stats.x_rm_anova_two_way__mutmut_23:
+  kind: open
+  why: "now killed by tests/test_study_stats.py::test_unusable_input_is_refused_with_the_whole_message (every ValueError of study_stats, whole; checked by planting ValueError(None)); added after this run, so mutmut's verdict here predates it"
