@@ -255,18 +255,18 @@ def _motion(text: str, path: Path, line: int) -> tuple[int, float, np.ndarray]:
 # ----------------------------------------------------------------------------- kinematics
 
 
-def _rotation(axis: int, degrees: np.ndarray) -> np.ndarray:
-    """``(F, 3, 3)`` rotations about one coordinate axis."""
-    a = np.radians(degrees)
+def _turn(world_r: np.ndarray, axis: int, degrees: np.ndarray) -> None:
+    """``world_r <- world_r @ R_axis(degrees)`` in place, for stacked ``(F, 3, 3)`` rotations.
+
+    A rotation about a coordinate axis mixes only the other two columns, so this is four products
+    of ``(F, 3)`` columns instead of a stacked 3x3 product (which cost three quarters of the read).
+    """
+    a = np.radians(degrees)[:, None]
     c, s = np.cos(a), np.sin(a)
-    r = np.zeros(a.shape + (3, 3))
-    i, j = [(1, 2), (2, 0), (0, 1)][axis]
-    r[:, axis, axis] = 1.0
-    r[:, i, i] = c
-    r[:, j, j] = c
-    r[:, i, j] = -s
-    r[:, j, i] = s
-    return r
+    i, j = [(1, 2), (2, 0), (0, 1)][axis]  # R[i, i] = R[j, j] = c, R[i, j] = -s, R[j, i] = s
+    col_i, col_j = world_r[:, :, i].copy(), world_r[:, :, j].copy()
+    world_r[:, :, i] = col_i * c + col_j * s
+    world_r[:, :, j] = col_j * c - col_i * s
 
 
 def forward_kinematics(clip: Clip, rest: bool = False) -> np.ndarray:
@@ -280,26 +280,23 @@ def forward_kinematics(clip: Clip, rest: bool = False) -> np.ndarray:
     eye = np.broadcast_to(np.eye(3), (frames, 3, 3))
     for joint in range(count):
         local_t = np.broadcast_to(clip.offsets[joint], (frames, 3)).copy()
-        local_r = eye
-        if not rest:
-            for k, channel in enumerate(clip.channels[joint]):
-                values = clip.motion[:, clip.columns[joint] + k]
-                axis = _AXES[channel[0].lower()]
-                if channel[1:].lower() == "position":
-                    if k == 0 or clip.channels[joint][k - 1][1:].lower() != "position":
-                        local_t[:] = 0.0  # position channels replace the offset
-                    local_t[:, axis] = values
-                else:
-                    local_r = local_r @ _rotation(axis, values)
         parent = clip.parents[joint]
+        parent_r = eye if parent < 0 else rotations[parent]
+        world_r = parent_r.copy() if joint in has_children else None  # a leaf's rotation moves nothing
+        for k, channel in enumerate([] if rest else clip.channels[joint]):
+            values = clip.motion[:, clip.columns[joint] + k]
+            axis = _AXES[channel[0].lower()]
+            if channel[1:].lower() == "position":
+                if k == 0 or clip.channels[joint][k - 1][1:].lower() != "position":
+                    local_t[:] = 0.0  # position channels replace the offset
+                local_t[:, axis] = values
+            elif world_r is not None:
+                _turn(world_r, axis, values)
         if parent < 0:
             positions[:, joint] = local_t
-            world_r = local_r
         else:
-            parent_r = rotations[parent]
             positions[:, joint] = positions[:, parent] + np.einsum("fij,fj->fi", parent_r, local_t)
-            world_r = parent_r @ local_r if local_r is not eye else parent_r
-        if joint in has_children:
+        if world_r is not None:
             rotations[joint] = world_r
     return positions
 
