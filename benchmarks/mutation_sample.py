@@ -103,8 +103,6 @@ def run(per_module: int, seed: int, max_children: int, all_survivors: bool = Fal
         sys.exit(f"retarget_cli is installed ({installed}); run in a virtual environment with only its "
                  "dependencies: pip install -e '.[test,mutation]' && pip uninstall -y retarget_cli")
     generate(max_children)
-    metas = module_meta()
-    chosen = sample(metas, per_module, seed)
     # mutmut re-runs every mutant it is named, so name only the unchecked and the open survivors
     # (which tests added since may kill now): a kill stands (tests are only added), and a survivor
     # read as equivalent survives any test by definition (pass --all-survivors to re-judge those too)
@@ -112,14 +110,23 @@ def run(per_module: int, seed: int, max_children: int, all_survivors: bool = Fal
     def settled(code: int | None, name: str) -> bool:
         return code in KILLED or (code in SURVIVED | NO_TESTS and name in equivalent and not all_survivors)
 
-    names = [name for module, names in chosen.items() for name in names
-             if not settled(metas[module]["exit_code_by_key"].get(name), name)]
-    total = sum(map(len, chosen.values()))
-    print(f"running {len(names)} of {total} sampled mutants ({per_module} per module, seed {seed}); "
-          f"the others are killed already{'' if all_survivors else ' or read as equivalent'}", flush=True)
-    if not names:
-        return
-    subprocess.run(["mutmut", "run", "--max-children", str(max_children), *names], env=mutmut_env(), check=False)
+    done: set[str] = set()
+    while True:
+        # mutmut regenerates the files changed since ``mutants/`` was written (keeping the verdicts of
+        # unchanged functions) only when it runs, and a module's new mutant names redraw its sample: so
+        # draw again after each run until the draw names nothing new
+        metas = module_meta()
+        chosen = sample(metas, per_module, seed)
+        names = [name for module, names in chosen.items() for name in names
+                 if not settled(metas[module]["exit_code_by_key"].get(name), name)]
+        total = sum(map(len, chosen.values()))
+        if not set(names) - done:
+            print(f"{len(names)} of {total} sampled mutants unsettled (survivors); nothing new to run", flush=True)
+            return
+        print(f"running {len(names)} of {total} sampled mutants ({per_module} per module, seed {seed}); "
+              f"the others are killed already{'' if all_survivors else ' or read as equivalent'}", flush=True)
+        subprocess.run(["mutmut", "run", "--max-children", str(max_children), *names], env=mutmut_env(), check=False)
+        done |= set(names)
 
 
 def wilson(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:

@@ -144,3 +144,6 @@ retarget_cli.skeleton.x_operator_skeleton__mutmut_209:
 retarget_cli.study_stats.x_rm_anova_two_way__mutmut_23:
   kind: open
   why: "now killed by tests/test_study_stats.py::test_unusable_input_is_refused_with_the_whole_message (every ValueError of study_stats, whole; checked by planting ValueError(None)); added after this run, so mutmut's verdict here predates it"
+retarget_cli.logs.protowire.x__transform__mutmut_10:
+  kind: equivalent
+  why: "the -1 in axes[3:] marks an axis absent from the message; every reader of those offsets asks only offset >= 0 (_translation's overwrite check, _Reader's template rule), so -2 marks it just as well"

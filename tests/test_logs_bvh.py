@@ -231,6 +231,37 @@ def test_non_finite_offsets_and_a_channel_count_that_is_no_number_name_their_lin
             read_session(path, HERB)
 
 
+@pytest.mark.parametrize("line, inserted, why", [
+    ("MOTION", "ROOT Other", "a second ROOT (only one skeleton per clip is read)"),
+    (1, "JOINT Early", "JOINT outside a joint"),
+    (1, "End Site", "End outside a joint"),
+    (1, "{", "'{' without a joint"),
+    ("MOTION", "}", "unbalanced '}'"),
+    (1, "Frames: 3", "unexpected 'Frames:'"),
+])
+def test_a_hierarchy_out_of_order_is_one_line_naming_its_line_and_keyword(tmp_path, line, inserted, why):
+    """The whole message, with the keyword as the file spells it ('End', not the joint's name)."""
+    lines = bvh_text(motion(3)).split("\n")
+    at = lines.index("MOTION") if line == "MOTION" else line  # before MOTION, or right after HIERARCHY
+    path = tmp_path / "clip.bvh"
+    path.write_text("\n".join(lines[:at] + [inserted] + lines[at:]))
+    with pytest.raises(RetargetError) as info:
+        read_session(path, HERB)
+    assert str(info.value) == f"{path}: line {at + 1}: {why}"
+
+
+def test_blank_lines_anywhere_in_the_hierarchy_change_nothing(tmp_path):
+    text = bvh_text(motion(5))
+    head, motion_part = text.split("MOTION")
+    spaced = "\n\n".join(head.split("\n")).replace("OFFSET", "\t \nOFFSET") + "MOTION" + motion_part
+    plain, blank = tmp_path / "plain.bvh", tmp_path / "blank.bvh"
+    plain.write_text(text)
+    blank.write_text(spaced)
+    assert "\n\n" in spaced and "\t \n" in spaced
+    a, b = read_session(plain, HERB), read_session(blank, HERB)
+    assert np.array_equal(a.positions, b.positions) and np.array_equal(a.times_ns, b.times_ns)
+
+
 @pytest.mark.parametrize("where", ["position channel", "offset", "rotation channel"])
 def test_a_coordinate_too_large_to_place_the_skeleton_is_one_line_naming_it(tmp_path, monkeypatch, capsys, where):
     """Found by the fuzz corpus: a position of 1e308 was read, its squares overflowed (a numpy warning)

@@ -776,6 +776,41 @@ def test_fields_given_twice_or_oddly_tagged_read_as_protobuf_reads_them(tmp_path
             assert list(got_names) == names and bits(got_values) == bits(values)
 
 
+@pytest.mark.parametrize("tag, accepted", [
+    (b"\x9a\x80\x80\x80\x00", True),  # key(3, 2) in five bytes: protobuf's longest tag
+    (b"\x9a\x80\x80\x80\x80\x00", False),  # in six bytes: longer than a tag may be
+    (b"\x9a\x80\x80\x80\x10", False),  # five bytes, but 2**32 + 26: beyond 32 bits
+    (b"\x9a\x80\x80\x80\x70", False),
+])
+def test_a_tag_longer_than_five_bytes_or_32_bits_is_refused_as_protobuf_refuses_it(tmp_path, tag, accepted):
+    schema = tracker_records(tmp_path)["foxglove.FrameTransforms"][0]
+    data = ld(1, tag + varint(6) + b"head_1" + ld(4, f64(1, 1.0)))
+    ours, reference, loop = _readers(schema)
+    assert same_or_both_refuse(data, ours, reference, loop) is accepted
+    if accepted:
+        assert loop(data) == (["head_1"], [1.0, 0.0, 0.0])  # the generic loop reads it too
+
+
+def test_a_protobuf_channel_whose_schema_is_not_protobuf_is_one_line_naming_topic_and_encoding(tmp_path, monkeypatch, capsys):
+    path = tmp_path / "mixed.mcap"
+    with open(path, "wb") as handle:
+        writer = Writer(handle)
+        writer.start()
+        schema = writer.register_schema("foxglove.FrameTransforms", "jsonschema", b"{}")
+        channel = writer.register_channel("/skeleton", "protobuf", schema)
+        writer.add_message(channel, log_time=T0, publish_time=T0, data=b"\x0a\x00")
+        writer.finish()
+    code, out, err = run_cli(monkeypatch, capsys, "inspect", path, "--config", "herb")
+    assert (code, out) == (2, "")
+    assert err.endswith("topics present: /skeleton (foxglove.FrameTransforms, 1 message); /skeleton: "
+                        "foxglove.FrameTransforms in protobuf with schema encoding 'jsonschema' is not read\n")
+    # the reader never asks for such a decoder; asked directly, each says why it cannot build one
+    for build in (protobuf.skeleton, protobuf.joints):
+        with pytest.raises(DecodeError) as info:
+            build(Schema(id=1, name="foxglove.FrameTransforms", encoding="jsonschema", data=b"{}"))
+        assert str(info.value) == "schema 'foxglove.FrameTransforms' is not a protobuf schema (encoding 'jsonschema')"
+
+
 @pytest.mark.parametrize("name", [b"\xff", b"head\xc0\x80", b"\xed\xa0\x80", b"\xf4\x90\x80\x80"])
 def test_a_frame_id_or_joint_name_not_utf8_is_a_decode_error(tmp_path, name):
     # invalid byte, over-long NUL, a surrogate, beyond U+10FFFF: protobuf refuses each in a string field

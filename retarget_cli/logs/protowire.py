@@ -365,8 +365,8 @@ class _Template:
         self.mask = int.from_bytes(mask, "little")
         self.expected = int.from_bytes(data, "little") & self.mask
         layout, pos = ["<"], 0
-        for offset in found.read:
-            layout.append(f"{offset - pos}xd" if offset > pos else "d")
+        for offset in found.read:  # increasing, each after its own tag: offset > pos
+            layout.append(f"{offset - pos}xd")
             pos = offset + 8
         self.values = struct.Struct("".join(layout) + (f"{len(data) - pos}x" if len(data) > pos else ""))
         self.names = names
