@@ -1,7 +1,9 @@
 # Why each surviving mutant of benchmarks/mutation_report.md's sample survives: read by
 # `python benchmarks/mutation_sample.py report`. kind: equivalent (no test can tell it from the
-# original; why says why) or open (a real gap; why says what test would kill it). A survivor not
-# listed here is reported as open, "not yet read".
+# original; why says why), acceptable (it differs only where either behaviour is right) or open (a
+# real gap; why says what test would kill it). A survivor not listed here is reported as open, "not
+# yet read". Notes on mutants outside the current sample are kept: a module's sample is redrawn when
+# its count of mutants changes, and an old note is read again if its mutant is drawn again.
 
 retarget_cli.learner.x_second_derivatives__mutmut_12:
   kind: equivalent
@@ -90,60 +92,12 @@ retarget_cli.skeleton.x_wam_directions__mutmut_28:
 retarget_cli.study_stats.x_paper_checks__mutmut_41:
   kind: equivalent
   why: "p_at's two_sided is only tested for truth (0.975 if two_sided else 0.95): None and False are both false"
-retarget_cli.study_stats.x_exact_non_inferiority__mutmut_60:
-  kind: open
-  why: "now killed by tests/test_oracles_stats.py::test_sign_flip_p_beyond_exact_enumeration_matches_the_full_enumeration_done_here (checked by planting the edit by hand; added after this run, so mutmut's verdict here predates it)"
-retarget_cli.logs.reader.xǁ_Scanǁ_schema_decoder__mutmut_14:
-  kind: open
-  why: "now killed by tests/test_oracles_reader.py::test_a_named_topic_of_the_wrong_schema_names_it_and_the_valid_schemas (the whole message; checked by planting the edit and RetargetError(None)); added after this run, so mutmut's verdict here predates it"
 retarget_cli.logs.bvh.x__scale__mutmut_14:
   kind: equivalent
   why: "float('NAN') is the same NaN as float('nan')"
-retarget_cli.logs.bvh.x__scale__mutmut_42:
-  kind: open
-  why: "now killed by tests/test_logs_bvh.py::test_bvh_units_accept_a_standing_height_of_exactly_1_0_and_2_4_m (a rest height of exactly 1.0 m; 2.4 m for the upper end) (checked by planting the edit by hand); added after this run, so mutmut's verdict here predates it"
-retarget_cli.logs.bvh.x__up_axis__mutmut_1:
-  kind: open
-  why: "now killed by tests/test_logs_bvh.py::test_bvh_up_axis_is_hips_to_head_else_hips_to_neck (a neck leaning forward of the hips-to-head line) (checked by planting the edit by hand); added after this run, so mutmut's verdict here predates it"
-retarget_cli.logs.bvh.x_forward_kinematics__mutmut_54:
-  kind: open
-  why: "now killed by tests/test_logs_bvh.py::test_bvh_position_channels_replace_the_offset_in_world_positions (a root with Xposition Zposition only: no channel on an axis is 0, not the OFFSET; with all three channels the edit is overwritten, and through read_bvh a root's constant shift is removed by the placement) (checked by planting the edit by hand); added after this run, so mutmut's verdict here predates it"
-retarget_cli.logs.ros1.x__full_name__mutmut_13:
-  kind: open
-  why: "now killed by tests/test_logs_bags.py::test_a_ros1_type_decodes_under_either_spelling_with_same_package_fields (the pkg/Type spelling) (checked by planting the edit by hand); added after this run, so mutmut's verdict here predates it"
-retarget_cli.logs.ros1.x__full_name__mutmut_3:
-  kind: open
-  why: "now killed by tests/test_logs_bags.py::test_a_ros1_type_decodes_under_either_spelling_with_same_package_fields (pkg/msg/Type with a field typed relative to the package) (checked by planting the edit by hand); added after this run, so mutmut's verdict here predates it"
-retarget_cli.logs.ros1.x_read_tf_message__mutmut_33:
-  kind: open
-  why: "now killed by tests/test_logs_bags.py::test_invalid_utf8_in_a_ros1_frame_name_reads_as_replacement_characters (checked by planting the edit by hand); added after this run, so mutmut's verdict here predates it"
-retarget_cli.logs.ros1.x_read_tf_message__mutmut_41:
-  kind: open
-  why: "now killed by tests/test_logs_bags.py::test_invalid_utf8_in_a_ros1_frame_name_reads_as_replacement_characters (checked by planting the edit by hand); added after this run, so mutmut's verdict here predates it"
-retarget_cli.logs.ros1.x_skeleton__mutmut_11:
-  kind: open
-  why: "now killed by tests/test_logs_bags.py::test_a_ros1_type_decodes_under_either_spelling_with_same_package_fields (a nonstandard TFMessage definition goes to the generic decoder) (checked by planting the edit by hand); added after this run, so mutmut's verdict here predates it"
-retarget_cli.model_io.x_check_robot__mutmut_14:
-  kind: open
-  why: "now killed by tests/test_model_io.py::test_a_model_for_another_robot_or_other_joints_is_refused_with_the_whole_message (the whole message, both joint lists; checked by planting the edit); added after this run, so mutmut's verdict here predates it"
-retarget_cli.model_io.x_dump_model__mutmut_57:
-  kind: open
-  why: "now killed by tests/test_model_io.py::test_short_lists_and_mappings_are_written_on_one_line_in_flow_style (the file's documented look, now in model_io's docstring; checked by planting the edit); added after this run, so mutmut's verdict here predates it"
-retarget_cli.model_io.xǁModelǁstepwise_predict__mutmut_2:
-  kind: open
-  why: "now killed by tests/test_model_io.py::test_stepwise_replay_of_a_batch_model_is_refused_with_the_whole_message (checked by planting RetargetError(None)); added after this run, so mutmut's verdict here predates it"
-retarget_cli.robot.x__strict_xml__mutmut_7:
-  kind: open
-  why: "now killed by tests/test_urdf_check.py::test_each_broken_urdf_is_the_same_one_line_error_from_every_loader[root element not robot] (every URDF check's whole message; checked by planting RetargetError(None)); added after this run, so mutmut's verdict here predates it"
-retarget_cli.skeleton.x__facing__mutmut_28:
-  kind: open
-  why: "now killed by tests/test_skeleton.py::test_the_left_right_check_judges_each_frame_by_its_own_distance_from_the_spine (checked by planting the edit: one norm over all frames judged the near ones and swapped the labels); added after this run, so mutmut's verdict here predates it"
 retarget_cli.skeleton.x_operator_skeleton__mutmut_209:
   kind: equivalent
   why: "centre is a float64 array, so centre + np.asarray(body_shift) is float64 for any real numeric body_shift (int, bool, float32: checked, bit-identical to the float version); only non-numeric input (strings, Decimal) would differ"
-retarget_cli.study_stats.x_rm_anova_two_way__mutmut_23:
-  kind: open
-  why: "now killed by tests/test_study_stats.py::test_unusable_input_is_refused_with_the_whole_message (every ValueError of study_stats, whole; checked by planting ValueError(None)); added after this run, so mutmut's verdict here predates it"
 retarget_cli.logs.protowire.x__transform__mutmut_10:
   kind: equivalent
   why: "the -1 in axes[3:] marks an axis absent from the message; every reader of those offsets asks only offset >= 0 (_translation's overwrite check, _Reader's template rule), so -2 marks it just as well"
