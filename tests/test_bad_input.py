@@ -19,6 +19,8 @@ from retarget_cli.logs.reader import read_session
 from retarget_cli.logs.writer import write_session
 from retarget_cli.session import SKELETON_JOINTS, Examples, Session
 
+from mcap_files import one_message_mcap
+
 T0 = 2_000_000_000
 PERIOD = 33_333_333
 
@@ -235,27 +237,15 @@ def test_cli_subprocess_prints_one_line_and_no_traceback(tmp_path):
 
 
 def test_skeleton_in_an_unread_encoding_is_named_in_the_error(tmp_path):
-    path = tmp_path / "flat.mcap"
-    with open(path, "wb") as handle:
-        writer = Writer(handle)
-        writer.start()
-        schema = writer.register_schema("foxglove.FrameTransforms", "flatbuffer", b"\x00")
-        channel = writer.register_channel("/skeleton", "flatbuffer", schema)
-        writer.add_message(channel, log_time=T0, publish_time=T0, data=b"\x0a\x00")
-        writer.finish()
+    path = one_message_mcap(tmp_path / "flat.mcap", schema_encoding="flatbuffer", message_encoding="flatbuffer",
+                            schema_data=b"\x00")
     with pytest.raises(RetargetError, match=r"/skeleton: foxglove\.FrameTransforms in 'flatbuffer' encoding is not read \(json or protobuf only\)"):
         read_session(path)
 
 
 def test_a_damaged_protobuf_schema_is_one_line_naming_the_topic(tmp_path):
-    path = tmp_path / "proto.mcap"
-    with open(path, "wb") as handle:
-        writer = Writer(handle)
-        writer.start()
-        schema = writer.register_schema("foxglove.FrameTransforms", "protobuf", b"\x00")
-        channel = writer.register_channel("/skeleton", "protobuf", schema)
-        writer.add_message(channel, log_time=T0, publish_time=T0, data=b"\x0a\x00")
-        writer.finish()
+    path = one_message_mcap(tmp_path / "proto.mcap", schema_encoding="protobuf", message_encoding="protobuf",
+                            schema_data=b"\x00")
     with pytest.raises(RetargetError, match=r"topic /skeleton: cannot build protobuf schema 'foxglove\.FrameTransforms'"):
         read_session(path)
 

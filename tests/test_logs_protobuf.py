@@ -32,6 +32,7 @@ from retarget_cli.session import SKELETON_JOINTS, Examples, Session
 from retarget_cli.skeleton import arm_angles, operator_skeleton
 
 from cli_run import run_cli
+from mcap_files import one_message_mcap
 
 HERB = load_robot_config("herb")
 T0 = 1_700_000_000_000_000_000
@@ -792,14 +793,8 @@ def test_a_tag_longer_than_five_bytes_or_32_bits_is_refused_as_protobuf_refuses_
 
 
 def test_a_protobuf_channel_whose_schema_is_not_protobuf_is_one_line_naming_topic_and_encoding(tmp_path, monkeypatch, capsys):
-    path = tmp_path / "mixed.mcap"
-    with open(path, "wb") as handle:
-        writer = Writer(handle)
-        writer.start()
-        schema = writer.register_schema("foxglove.FrameTransforms", "jsonschema", b"{}")
-        channel = writer.register_channel("/skeleton", "protobuf", schema)
-        writer.add_message(channel, log_time=T0, publish_time=T0, data=b"\x0a\x00")
-        writer.finish()
+    path = one_message_mcap(tmp_path / "mixed.mcap", schema_encoding="jsonschema", message_encoding="protobuf",
+                            schema_data=b"{}")
     code, out, err = run_cli(monkeypatch, capsys, "inspect", path, "--config", "herb")
     assert (code, out) == (2, "")
     assert err.endswith("topics present: /skeleton (foxglove.FrameTransforms, 1 message); /skeleton: "

@@ -401,18 +401,27 @@ def _write_doc(path: Path, doc: dict) -> None:
     path.write_text(text)
 
 
-@pytest.mark.parametrize("variant, key, value, message", _layout_cases())
-def test_every_key_of_the_layout_is_refused_by_its_full_path(layout_docs, tmp_path: Path, variant: str,
-                                                              key: str, value, message: str) -> None:
-    doc = copy.deepcopy(layout_docs[variant])
+def _edited(doc: dict, key: str, value, must_exist: bool = False) -> dict:
+    """A deep copy of ``doc`` with the key at dotted path ``key`` set to ``value`` (deleted for DELETE);
+    ``must_exist`` asserts the edit changes a key the writer writes rather than adding one."""
+    doc = copy.deepcopy(doc)
     *parents, last = _key_parts(key)
     container = doc
     for part in parents:
         container = container[part]
+    if must_exist:
+        assert last in container
     if value is DELETE:
         del container[last]
     else:
         container[last] = value
+    return doc
+
+
+@pytest.mark.parametrize("variant, key, value, message", _layout_cases())
+def test_every_key_of_the_layout_is_refused_by_its_full_path(layout_docs, tmp_path: Path, variant: str,
+                                                              key: str, value, message: str) -> None:
+    doc = _edited(layout_docs[variant], key, value)
     path = tmp_path / "broken.yaml"
     _write_doc(path, doc)
     with pytest.raises(RetargetError) as err:
@@ -447,13 +456,7 @@ REFUSED_BLOCKS = [
 @pytest.mark.parametrize("variant, key, value, message", REFUSED_BLOCKS)
 def test_settings_and_terms_that_cannot_be_used_name_their_block(layout_docs, tmp_path: Path, variant: str,
                                                                  key: str, value, message: str) -> None:
-    doc = copy.deepcopy(layout_docs[variant])
-    *parents, last = _key_parts(key)
-    container = doc
-    for part in parents:
-        container = container[part]
-    assert last in container  # an edit of a key the writer writes, not a new one
-    container[last] = value
+    doc = _edited(layout_docs[variant], key, value, must_exist=True)
     path = tmp_path / "broken.yaml"
     _write_doc(path, doc)
     with pytest.raises(RetargetError) as err:
