@@ -101,3 +101,9 @@ retarget_cli.skeleton.x_operator_skeleton__mutmut_209:
 retarget_cli.logs.protowire.x__transform__mutmut_10:
   kind: equivalent
   why: "the -1 in axes[3:] marks an axis absent from the message; every reader of those offsets asks only offset >= 0 (_translation's overwrite check, _Reader's template rule), so -2 marks it just as well"
+retarget_cli.sweep.x_evaluate_task__mutmut_14:
+  kind: equivalent
+  why: "without methods compare_kernels_adapter returns the default MethodSettings, not metric dicts: {**metrics} then raises TypeError, which the except sends to the method-by-method path, and that path gives the same rows; only the cost differs (each method sets the session's far grid up again), which bench_sweep measures"
+retarget_cli.model_io.x__read_snapshots__mutmut_199:
+  kind: equivalent
+  why: "snapshots_from_history casts numbers with np.asarray(numbers, dtype=int) itself, and the numbers read here are ints (r.get(..., kind=int)), so the dtype given here changes nothing"

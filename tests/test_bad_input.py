@@ -73,8 +73,9 @@ def wrong_shape(tmp_path):
 
 
 def string_coordinate(tmp_path):
-    data = b'{"transforms": [{"child_frame_id": "torso", "translation": {"x": "1.0", "y": 0, "z": 0}}]}'
-    return _json_log(tmp_path / "strings.mcap", [_good(0), _good(1), _good(2), (T0 + 3 * PERIOD, data)])
+    # in a middle message's y: the error names its message, not the one its value's index would be
+    data = b'{"transforms": [{"child_frame_id": "torso", "translation": {"x": 0, "y": "1.0", "z": 0}}]}'
+    return _json_log(tmp_path / "strings.mcap", [_good(0), (T0 + PERIOD, data), _good(2), _good(3)])
 
 
 def nan_position(tmp_path):
@@ -166,7 +167,7 @@ CASES = {
     "no_skeleton": (no_skeleton, r"no skeleton stream found.*topics present: /joint_states \(foxglove\.JointStates, 1 message\), /camera/image"),
     "bad_json": (bad_json, r"topic /skeleton message 2 does not match schema foxglove\.FrameTransforms \(invalid JSON"),
     "wrong_shape": (wrong_shape, r"topic /skeleton message 1 does not match schema .*'transforms' is not an array"),
-    "string_coordinate": (string_coordinate, r"topic /skeleton message 3 does not match schema .*translation value '1\.0' is not a number"),
+    "string_coordinate": (string_coordinate, r"topic /skeleton message 1 does not match schema .*translation value '1\.0' is not a number"),
     "nan_position": (nan_position, r"topic /skeleton message 1: joint torso has a non-finite position \[nan, 0\.0, 0\.0\]"),
     "backwards": (backwards, r"topic /skeleton message 3: log time \d+ ns goes backwards"),
     "bad_cdr": (bad_cdr, r"topic /tf message 0 does not match schema tf2_msgs/msg/TFMessage"),

@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -435,6 +436,19 @@ def test_the_layout_variants_load_unedited(layout_docs, tmp_path: Path) -> None:
         path = tmp_path / f"{name}.yaml"
         _write_doc(path, doc)
         load_model(path)
+
+
+def test_a_model_used_as_prior_keeps_its_name_and_the_summary_is_optional(layout_docs, tmp_path: Path) -> None:
+    """A model trained on a model prior reads that prior back under the name the file gives it
+    ("model:<file>", what inspect and replay show); summary.max_curvature is informational (the
+    layout's summary is what train measured) and a file without it loads, its curvature unknown."""
+    doc = layout_docs["model-prior"]
+    assert doc["prior"]["kind"] == "model" and doc["prior"]["name"] == "model:first.yaml"
+    path = tmp_path / "model-prior.yaml"
+    _write_doc(path, doc)
+    assert load_model(path).prior.name == "model:first.yaml"
+    _write_doc(path, _edited(doc, "summary.max_curvature", DELETE, must_exist=True))
+    assert math.isnan(load_model(path).as_training_result().max_curvature)
 
 
 # (variant, key path, value, the whole message after "<file>: "): values of the right type that the

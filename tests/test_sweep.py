@@ -216,6 +216,7 @@ def test_bad_corpus_and_grid_are_one_line_errors(corpus, tmp_path, capsys):
         ([str(tmp_path / "missing")], "no such file, folder or pattern"),
         ([str(tmp_path / "*.nothing")], "matches no file"),
         ([str(corpus), "--grid", str(corpus / "notes.txt")], "unknown key"),
+        ([str(corpus), "--grid", str(tmp_path / "grid.yml")], f"error: --grid {tmp_path / 'grid.yml'}: no such grid file"),
         ([str(corpus), "--scheduler", "nonsense"], "--scheduler nonsense: cannot connect (missing port number"),
     ):
         with pytest.raises(SystemExit) as exit_info:
@@ -567,3 +568,71 @@ def test_the_summary_lists_methods_in_kind_order_whichever_cell_they_first_appea
                 r(late, "prior")]
         order = [m["method"] for m in summarize(rows)["methods"]]
         assert order == ["prior", "fixed-width w=2", "fixed-width w=4", "batch-ridge w=1"], field
+
+
+def test_extract_gives_compare_kernels_default_methods_and_caches_them_beside_the_entry(short_session, tmp_path):
+    """Without a grid's methods, each session gets compare-kernels' default set at its config's width
+    w and curvature c (the prior, widths and curvatures through w and c, the matched rivals, the
+    global offset, batch ridge at w), written beside the cache entry and read from there next time."""
+    from retarget_cli.config import load_robot_config
+    from retarget_cli.sweep import extract_task
+
+    cache = tmp_path / "cache"
+    outcome = extract_task(str(short_session), None, str(cache))
+    assert "error" not in outcome, outcome.get("error")
+    kernel = load_robot_config("herb_unnatural").kernel
+    methods = outcome["methods"]["unnatural"]  # the prior the log records
+    by_kind: dict[str, list[dict]] = {}
+    for method in methods:
+        by_kind.setdefault(method["kind"], []).append(method)
+    assert sorted(by_kind) == ["batch-ridge", "fixed-curvature", "fixed-width", "global-offset", "prior"]
+    assert len(by_kind["prior"]) == len(by_kind["global-offset"]) == 1
+    assert [m["width"] for m in by_kind["batch-ridge"]] == [kernel.width]
+    assert kernel.width in [m["width"] for m in by_kind["fixed-width"] if not m["role"]]
+    assert kernel.curvature in [m["curvature"] for m in by_kind["fixed-curvature"] if not m["role"]]
+    assert {m["role"] for m in methods if m["role"]}, "the matched rivals of c are in the default set"
+    (stored,) = Path(outcome["cache"]).parent.glob(f"{outcome['key']}.methods-*.json")
+    assert json.loads(stored.read_text()) == methods
+    stored.write_text(json.dumps([{"kind": "prior", "width": None, "curvature": None, "role": ""}]))
+    again = extract_task(str(short_session), None, str(cache))  # the file is what a re-run uses
+    assert again["reused"] is True and again["methods"] == {"unnatural": [json.loads(stored.read_text())[0]]}
+
+
+def test_a_grids_configs_each_evaluate_the_session_into_a_new_cache_folder(corpus, scheduler, tmp_path):
+    """A grid naming robot configs evaluates every session under each of them (rows name the config,
+    not the robot the log records), and run_sweep makes its cache folder, parents included."""
+    from distributed import Client
+
+    from retarget_cli.sweep import find_sessions, load_grid, run_sweep
+
+    grid_file = tmp_path / "grid.yaml"
+    grid_file.write_text("methods:\n  prior: {}\nconfigs: [herb, herb_unnatural]\n")
+    cache = tmp_path / "runs" / "today" / "cache"
+    with Client(scheduler, timeout="30s") as client:
+        result = run_sweep(client, find_sessions([str(corpus / "a.mcap")]), load_grid(grid_file), cache)
+    assert cache.is_dir() and result.errors == 0
+    assert sorted((r["robot"], r["method"]) for r in result.rows) == [("herb", "prior"), ("herb_unnatural", "prior")]
+
+
+def test_the_local_cluster_gives_workers_one_blas_thread_and_keeps_their_logs_off_the_terminal(capfd):
+    """--workers N: each worker process runs with one BLAS/OpenMP thread (two workers on two cores
+    must not start four threads each), even under a dask config that drops distributed's own default
+    of the same (``distributed.nanny.pre-spawn-environ``), and the engine's INFO lines never reach
+    the user's stderr."""
+    import dask
+    from distributed import Client
+
+    from retarget_cli.sweep import local_cluster
+
+    names = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": {}}):
+        cluster = local_cluster(1)
+    try:
+        with Client(cluster) as client:
+            environments = list(client.run(lambda: {k: os.environ.get(k) for k in names}).values())
+            assert client.submit(sum, [1, 2, 3]).result() == 6
+    finally:
+        cluster.close()
+    assert environments == [dict.fromkeys(names, "1")]
+    err = capfd.readouterr().err
+    assert "distributed." not in err, err[:500]
