@@ -231,6 +231,21 @@ def test_non_finite_offsets_and_a_channel_count_that_is_no_number_name_their_lin
             read_session(path, HERB)
 
 
+def test_a_joint_with_channels_0_reads_as_the_same_joint_with_zero_rotations(tmp_path) -> None:
+    """``CHANNELS 0`` (a joint with no motion of its own) is a valid count: the joint keeps its OFFSET and
+    the identity rotation, so the clip reads as the same clip with that joint's rotations all 0 degrees."""
+    values = motion(5)
+    values["Neck"][:] = 0.0
+    still = [(name, parent, offset, [] if name == "Neck" else channels) for name, parent, offset, channels in TREE]
+    zero, none = tmp_path / "zero.bvh", tmp_path / "none.bvh"
+    zero.write_text(bvh_text(values))
+    none.write_text(bvh_text(values, tree=still))
+    assert "CHANNELS 0" in none.read_text() and "CHANNELS 0" not in zero.read_text()
+    a, b = read_session(zero, HERB), read_session(none, HERB)
+    np.testing.assert_array_equal(a.positions, b.positions)
+    np.testing.assert_array_equal(a.times_ns, b.times_ns)
+
+
 @pytest.mark.parametrize("line, inserted, why", [
     ("MOTION", "ROOT Other", "a second ROOT (only one skeleton per clip is read)"),
     (1, "JOINT Early", "JOINT outside a joint"),

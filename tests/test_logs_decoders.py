@@ -12,14 +12,18 @@ from __future__ import annotations
 
 import struct
 
+import numpy as np
 import pytest
 from mcap.writer import Writer
-from test_logs_bags import write_bag
+from rosbags.typesys import get_types_from_msg
+from test_logs_bags import _ros1_store, _tf_bytes, write_bag
 
 from retarget_cli.logs import cdr, schemas
+from retarget_cli.logs.reader import read_session
 from retarget_cli.session import SKELETON_JOINTS
 
 from cli_run import run_cli
+from mcap_files import one_message_mcap
 
 T0 = 3_000_000_000
 PERIOD = 33_333_333
@@ -201,6 +205,22 @@ def test_constants_in_a_standard_schema_keep_the_fast_path():
     assert cdr.standard_layout(TF, text)
 
 
+def test_a_blank_or_comment_only_section_in_a_schema_hides_no_dependency(tmp_path) -> None:
+    """A section between two separator lines with nothing but comments or blanks defines no type: the
+    dependencies after it are still read and every message gives its transforms. (mcap_ros2 reads such
+    a section as an empty redefinition of the type before it, a TFMessage without transforms.)"""
+    sep = "=" * 80
+    main, rest = schemas.TF_MESSAGE_MSGDEF.split(f"\n{sep}\n", 1)
+    expected = [[[float(k), 1.0, 2.0] for k in range(len(SKELETON_JOINTS))]] * 3  # tf_message puts child k at (k, 1, 2)
+    for gap in ("", "# transforms of the tracked users\n", "\n  \n"):
+        text = f"{main}\n{sep}\n{gap}{sep}\n{rest}"
+        path = tmp_path / "gap.mcap"
+        ros2_log(path, [("/tf", TF, text, [GOOD_TF] * 3)])
+        session = read_session(path)
+        assert session.frame_count == 3
+        np.testing.assert_array_equal(session.positions, expected)
+
+
 # ----------------------------------------------------------------------------- ROS 1 parents
 
 
@@ -213,3 +233,52 @@ def test_nested_joint_frames_in_a_ros1_bag_are_refused_not_misread(tmp_path, mon
     assert (code, out) == (2, "")
     assert err == (f"error: {path}: topic /tf message 0: joint frame 'right_elbow' hangs from joint frame "
                    "'right_shoulder'; only skeletons whose joints all hang from one sensor frame are read\n")
+
+
+# ----------------------------------------------------------------------------- ROS 1 errors
+
+
+def _ros1_tf_log(path, text: str, data: bytes):
+    """An MCAP with one ROS 1 ``/tf`` message (``ros1``/``ros1msg``, schema name as a .bag spells it)."""
+    return one_message_mcap(path, schema_encoding="ros1msg", message_encoding="ros1", schema_data=text.encode(),
+                            data=data, topic="/tf", schema_name="tf2_msgs/TFMessage")
+
+
+def test_a_ros1_definition_rosbags_cannot_parse_is_one_line_naming_topic_type_and_library_error(
+        tmp_path, monkeypatch, capsys) -> None:
+    """The error names the topic, the type and rosbags' exception type (its parse error quotes the whole
+    definition over several lines: the user still gets one line)."""
+    standard = _ros1_store().generate_msgdef("tf2_msgs/msg/TFMessage", ros_version=1)[0]
+    text = standard.replace("geometry_msgs/TransformStamped[] transforms", "geometry_msgs/TransformStamped[ transforms")
+    assert text != standard
+    with pytest.raises(Exception) as info:  # what rosbags itself says of the text
+        get_types_from_msg(text, "tf2_msgs/msg/TFMessage")
+    path = _ros1_tf_log(tmp_path / "ros1.mcap", text, b"\x00\x00\x00\x00")
+    code, out, err = run_cli(monkeypatch, capsys, "inspect", path, "--config", "herb")
+    assert (code, out) == (2, "")
+    assert err.startswith(f"error: {path}: topic /tf: cannot parse ROS 1 definition of 'tf2_msgs/msg/TFMessage' "
+                          f"({type(info.value).__name__}: Could not parse: ")
+    assert err.endswith(")\n") and err.count("\n") == 1
+
+
+def _cut_tf_cases() -> dict[str, tuple[bytes, str]]:
+    one = _tf_bytes(_ros1_store(), [("torso_1", (1.0, 2.0, 3.0))])
+    # ROS 1 packs fields: count at 0, seq at 4, stamp at 8, frame_id's length at 16 ("world" at 20..25),
+    # child_frame_id's at 25 ("torso_1" at 29..36), the seven doubles from 36 to the end (92 bytes in all)
+    assert len(one) == 92 and one[16:20] == struct.pack("<I", 5) and one[25:29] == struct.pack("<I", 7)
+    return {
+        "in the translation": (one[:60], struct_error("<7d", one[:60], 36)),
+        "before frame_id": (one[:10], struct_error("<I", one[:10], 16)),
+    }
+
+
+@pytest.mark.parametrize("case", ["before frame_id", "in the translation"])  # store built in the test
+def test_a_cut_ros1_tf_message_is_one_line_saying_it_runs_past_the_end(tmp_path, monkeypatch, capsys, case) -> None:
+    """The fast ROS 1 TFMessage reader (the standard definition) names the cut and struct's own words."""
+    data, reason = _cut_tf_cases()[case]
+    text = _ros1_store().generate_msgdef("tf2_msgs/msg/TFMessage", ros_version=1)[0]
+    path = _ros1_tf_log(tmp_path / "cut.mcap", text, data)
+    code, out, err = run_cli(monkeypatch, capsys, "inspect", path, "--config", "herb")
+    assert (code, out) == (2, "")
+    assert err == (f"error: {path}: topic /tf message 0 does not match schema {TF} "
+                   f"(ROS 1 TFMessage runs past the end of the message ({reason}))\n")

@@ -815,6 +815,9 @@ def test_a_frame_id_or_joint_name_not_utf8_is_a_decode_error(tmp_path, name):
                          (records["foxglove.JointStates"][0], ld(2, ld(1, name) + f64(2, 1.0)))]:
         ours, reference, loop = _readers(schema)
         assert not same_or_both_refuse(data, ours, reference, loop)
+        with pytest.raises(protowire.WireError) as info:  # refused for the name itself, not some other fault
+            loop(data)
+        assert str(info.value) == "string field is not valid UTF-8"
 
 
 def test_a_field_running_past_the_end_of_its_submessage_is_a_decode_error(tmp_path):

@@ -246,6 +246,9 @@ def test_config_numeric_keys_are_named_not_crashed_on(tmp_path):
 
 
 def test_deeply_nested_json_message_is_a_decode_error():  # was RecursionError in decoders._loads
+    """The same reason whichever parser stops: orjson at its depth limit, or the stdlib (which reads the
+    NaN orjson refuses) at Python's recursion limit."""
     for payload in (b"[" * 100_000 + b"]" * 100_000, b'{"a": NaN, "b": ' + b"[" * 100_000 + b"]" * 100_000 + b"}"):
-        with pytest.raises(decoders.DecodeError, match="nested deeper"):
+        with pytest.raises(decoders.DecodeError) as info:
             decoders.json_skeleton(payload)
+        assert str(info.value) == "invalid JSON (nested deeper than 1024 levels)"
