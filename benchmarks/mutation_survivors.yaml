@@ -107,3 +107,15 @@ retarget_cli.sweep.x_evaluate_task__mutmut_14:
 retarget_cli.model_io.x__read_snapshots__mutmut_199:
   kind: equivalent
   why: "snapshots_from_history casts numbers with np.asarray(numbers, dtype=int) itself, and the numbers read here are ints (r.get(..., kind=int)), so the dtype given here changes nothing"
+retarget_cli.logs.cdr.x__normalise_type__mutmut_23:
+  kind: acceptable
+  why: "split and rsplit agree on every name with at most three parts (pkg/Type, pkg/msg/Type: name after the first '/' has at most one '/'); they differ only for four or more parts (pkg/msg/x/Type), which ROS does not allow (mcap_ros2 refuses it as InvalidResourceName, rosbags reads it): the original normalises it to pkg/Type and takes the fast path, the mutant sees a nonstandard layout and leaves the schema to the generic decoder; for an invalid type name either is right"
+retarget_cli.logs.cdr.x_read_tf_message__mutmut_12:
+  kind: acceptable
+  why: "a transform takes at least 72 bytes (stamp 8, two string lengths 8, seven doubles 56), so a count equal to the message length (>= 8) is always malformed; the original then fails in the loop (struct's or 'string runs past the end of the message'), the mutant at once with 'transform count N larger than the message': both are one-line DecodeErrors that truly describe the message"
+retarget_cli.logs.protobuf.x__transforms_of__mutmut_1:
+  kind: equivalent
+  why: "no key or value of SCHEMA_ALIASES is foxglove.FrameTransform, so SCHEMA_ALIASES.get(name, name) == FRAME_TRANSFORM exactly when name == FRAME_TRANSFORM, which is what get(None, name) (always name) compares"
+retarget_cli.logs.ros1.x_read_tf_message__mutmut_5:
+  kind: equivalent
+  why: "struct.unpack_from's offset defaults to 0: the same read"
