@@ -16,6 +16,12 @@ class RetargetError(Exception):
         super().__init__(" ".join(str(message).split()))
 
 
+def clipped(text: str, limit: int = 200) -> str:
+    """``text`` cut to ``limit`` characters, saying how long it was: for a library's error that
+    quotes a whole input (rosbags' parse error quotes the entire message definition)."""
+    return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
+
+
 def short_repr(value: object, limit: int = 60) -> str:
     """A bounded ``repr`` for error messages: at most about ``limit`` characters, plus the size.
 

@@ -246,8 +246,9 @@ def _ros1_tf_log(path, text: str, data: bytes):
 
 def test_a_ros1_definition_rosbags_cannot_parse_is_one_line_naming_topic_type_and_library_error(
         tmp_path, monkeypatch, capsys) -> None:
-    """The error names the topic, the type and rosbags' exception type (its parse error quotes the whole
-    definition over several lines: the user still gets one line)."""
+    """The error names the topic, the type and rosbags' exception type; rosbags' parse error quotes the
+    whole definition over several lines, and the user gets its first 200 characters on one line and
+    how long it was."""
     standard = _ros1_store().generate_msgdef("tf2_msgs/msg/TFMessage", ros_version=1)[0]
     text = standard.replace("geometry_msgs/TransformStamped[] transforms", "geometry_msgs/TransformStamped[ transforms")
     assert text != standard
@@ -256,9 +257,11 @@ def test_a_ros1_definition_rosbags_cannot_parse_is_one_line_naming_topic_type_an
     path = _ros1_tf_log(tmp_path / "ros1.mcap", text, b"\x00\x00\x00\x00")
     code, out, err = run_cli(monkeypatch, capsys, "inspect", path, "--config", "herb")
     assert (code, out) == (2, "")
-    assert err.startswith(f"error: {path}: topic /tf: cannot parse ROS 1 definition of 'tf2_msgs/msg/TFMessage' "
-                          f"({type(info.value).__name__}: Could not parse: ")
-    assert err.endswith(")\n") and err.count("\n") == 1
+    library = str(info.value)
+    assert len(library) > 1000  # the premise: the definition quoted whole
+    quoted = " ".join(library[:200].split())
+    assert err == (f"error: {path}: topic /tf: cannot parse ROS 1 definition of 'tf2_msgs/msg/TFMessage' "
+                   f"({type(info.value).__name__}: {quoted}... ({len(library)} characters))\n")
 
 
 def _cut_tf_cases() -> dict[str, tuple[bytes, str]]:

@@ -21,6 +21,7 @@ from typing import Any
 
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
+from ..errors import clipped
 from . import cdr, decoders
 from .decoders import DecodeError
 
@@ -40,7 +41,7 @@ def message_decoder(msgtype: str, msgdef: str) -> Callable[[bytes], Any]:
     try:
         typestore.register(get_types_from_msg(msgdef, name))
     except Exception as exc:  # rosbags' parser raises its own error types
-        raise DecodeError(f"cannot parse ROS 1 definition of {msgtype!r} ({type(exc).__name__}: {exc})") from None
+        raise DecodeError(f"cannot parse ROS 1 definition of {msgtype!r} ({type(exc).__name__}: {clipped(str(exc))})") from None
     deserialize = typestore.deserialize_ros1
 
     def decode(data: bytes) -> Any:
