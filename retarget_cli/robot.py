@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from .config import RobotConfig
-from .errors import RetargetError
+from .errors import RetargetError, clipped
 
 _MOVABLE = ("revolute", "continuous", "prismatic")
 _SUPPORTED = _MOVABLE + ("fixed",)
@@ -174,16 +174,12 @@ def _triple(text: str, where: str) -> np.ndarray:
     try:
         values = np.array([float(v) for v in text.split()])
     except ValueError:
-        raise RetargetError(f"{where} is {_short(text)!r}: not numbers") from None
+        raise RetargetError(f"{where} is {clipped(text, 60)!r}: not numbers") from None
     if values.shape != (3,):
-        raise RetargetError(f"{where} is {_short(text)!r}: it needs 3 numbers, not {values.size}")
+        raise RetargetError(f"{where} is {clipped(text, 60)!r}: it needs 3 numbers, not {values.size}")
     if not np.isfinite(values).all():
-        raise RetargetError(f"{where} is {_short(text)!r}: its components must be finite")
+        raise RetargetError(f"{where} is {clipped(text, 60)!r}: its components must be finite")
     return values
-
-
-def _short(text: str, limit: int = 60) -> str:
-    return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
 
 
 def _check_origin(origin: ET.Element | None, where: str) -> None:
@@ -207,7 +203,7 @@ def _check_geometry(geometry: ET.Element | None, where: str) -> None:
                 values = np.array([np.nan])
             count = 3 if key == "size" else 1
             if values.shape != (count,) or not np.isfinite(values).all() or (values < 0).any():
-                raise RetargetError(f"{where} <{shape.tag} {key}> is {_short(text)!r}: it needs {count} finite "
+                raise RetargetError(f"{where} <{shape.tag} {key}> is {clipped(text, 60)!r}: it needs {count} finite "
                                     f"number{'s' if count > 1 else ''} >= 0")
         if shape.tag == "mesh":
             if not shape.get("filename"):
@@ -218,7 +214,7 @@ def _check_geometry(geometry: ET.Element | None, where: str) -> None:
             except ValueError:
                 values = np.array([np.nan])
             if values.size not in (1, 3) or not np.isfinite(values).all():
-                raise RetargetError(f"{where} <mesh scale> is {_short(text)!r}: it needs 1 or 3 finite numbers")
+                raise RetargetError(f"{where} <mesh scale> is {clipped(text, 60)!r}: it needs 1 or 3 finite numbers")
 
 
 def _chain_names(config: RobotConfig, parent_joint: dict[str, str], joints: dict[str, ET.Element]) -> list[str]:
@@ -846,7 +842,7 @@ def load_visuals(robot: Robot, package_paths: Sequence[str | Path] = ()) -> Load
         more = f" and {len(paths) - 1} more" if len(paths) > 1 else ""
         warnings.append(
             f"{robot.urdf}: {len(paths)} mesh file(s) could not be read, drawn as stand-in shapes: {path} "
-            f"(link {links}: {type(exc).__name__}: {_short(' '.join(str(exc).split()))}){more}"
+            f"(link {links}: {type(exc).__name__}: {clipped(' '.join(str(exc).split()), 60)}){more}"
         )
     return LoadedVisuals(tuple(out), tuple(warnings), tuple(sorted(stand_in_links)))
 

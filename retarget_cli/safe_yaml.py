@@ -34,7 +34,7 @@ import yaml
 from yaml.constructor import SafeConstructor
 from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
-from .errors import RetargetError
+from .errors import RetargetError, clipped
 
 _LOADER = getattr(yaml, "CSafeLoader", None) or yaml.SafeLoader
 #: True when libyaml does the parsing (the fast path; pure Python is about 7x slower).
@@ -120,7 +120,7 @@ def parse_yaml(data: bytes, path: str | os.PathLike[str], what: str = "YAML file
 
 def _name(path: str | os.PathLike[str]) -> str:
     text = os.fspath(path) if not isinstance(path, (str, Path)) else str(path)
-    return text if len(text) <= 200 else f"{text[:120]}...({len(text)} characters)"
+    return clipped(text, 200)
 
 
 def _yaml_problem(exc: yaml.YAMLError) -> str:
