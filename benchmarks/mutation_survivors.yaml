@@ -119,3 +119,9 @@ retarget_cli.logs.protobuf.x__transforms_of__mutmut_1:
 retarget_cli.logs.ros1.x_read_tf_message__mutmut_5:
   kind: equivalent
   why: "struct.unpack_from's offset defaults to 0: the same read"
+retarget_cli.robot.x__read_mesh_or_error__mutmut_62:
+  kind: equivalent
+  why: "trimesh computes vertex_normals as float64 whatever the vertices' dtype (float32 vertices tried), so np.asarray gives the same float array with or without dtype=float"
+retarget_cli.robot.x_rotation_to_quaternion_xyzw__mutmut_151:
+  kind: equivalent
+  why: "quat's last axis has 4 components (x, y, z, w): the slice 3:5 stops at the end and is 3:4, the w component, as before"

@@ -112,6 +112,32 @@ def test_meshes_are_read_and_placed_in_their_link_frames_as_the_urdf_says():
     assert radii["shoulder"] == pytest.approx(0.08, abs=1e-6) and radii["shoulder_pitch"] == pytest.approx(0.06, abs=1e-6)
 
 
+@pytest.mark.parametrize("scale", [(1.0, 2.0, 0.5), (-1.0, 2.0, 0.5)], ids=["stretched", "mirrored"])
+def test_placed_normals_and_winding_agree_with_the_placed_triangle(scale):
+    """A URDF scale that stretches or mirrors a mesh: each placed normal is the unit normal of the
+    placed triangle as its winding orders it (cross product of its edges, worked out here), so
+    lighting and back-face culling stay right. Tetrahedron faces, outward normals, wound CCW."""
+    from retarget_cli.robot import _placed
+
+    vertices = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])
+    faces = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]], dtype=np.uint32)
+    # one vertex per face corner, so each vertex normal is its face's normal
+    corners = vertices[faces.reshape(-1)]
+    a, b, c = corners[0::3], corners[1::3], corners[2::3]
+    face_normals = np.cross(b - a, c - a)
+    face_normals /= np.linalg.norm(face_normals, axis=1, keepdims=True)
+    origin = np.eye(4)
+    origin[:3, :3] = Rotation.from_euler("xyz", [0.3, -0.2, 0.7]).as_matrix()
+    origin[:3, 3] = [0.1, 0.2, 0.3]
+    raw = (corners, np.arange(12, dtype=np.uint32).reshape(4, 3), np.repeat(face_normals, 3, axis=0), None)
+    mesh = _placed(raw, origin, np.asarray(scale), Path("t.stl"))
+    p = mesh.vertices.astype(float)[mesh.triangles.astype(int)]  # (4, 3 corners, 3)
+    expected = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    expected /= np.linalg.norm(expected, axis=1, keepdims=True)
+    got = mesh.normals.astype(float)[mesh.triangles.astype(int)]
+    np.testing.assert_allclose(got, np.repeat(expected[:, None], 3, axis=1), atol=1e-6)
+
+
 def test_package_urls_resolve_from_package_paths_then_ros_package_path(tmp_path, monkeypatch):
     """A URDF away from its package: --package-path (a folder holding NAME/, or NAME itself), then
     ROS_PACKAGE_PATH; no root and no parent folder named NAME -> not found."""
@@ -224,7 +250,9 @@ def test_a_missing_mesh_is_one_warning_on_the_terminal_and_a_stand_in(tmp_path, 
     assert _values(arm["Cylinders3D:lengths"], 1)[:, 0] == pytest.approx([length])
     centre = _values(arm["Cylinders3D:centers"], 3)[0]
     np.testing.assert_allclose(centre, [0.0225, 0.0, 0.275], atol=1e-6)
-    assert "Boxes3D:half_sizes" in data["/world/robot/prior/forearm"]  # the end effector: a cube
+    assert "Boxes3D:half_sizes" in data["/world/robot/prior/forearm"]  # the end effector: a cube ...
+    # ... at its link frame's origin, not where the missing mesh's <origin xyz="0 0 0.15"> put the mesh
+    np.testing.assert_allclose(_values(data["/world/robot/prior/forearm"]["Boxes3D:centers"], 3)[0], [0, 0, 0], atol=1e-9)
     texts = [t for c in data["/events"]["TextLog:text"] for t in c.flatten().to_pylist()]
     assert sum("mesh file(s) not found" in t for t in texts) == 1
 

@@ -524,3 +524,11 @@ def test_an_arm_joint_off_the_chain_lists_every_movable_chain_joint(tmp_path):
         with pytest.raises(RetargetError) as caught:
             load(config)
         assert str(caught.value) == message
+
+
+@pytest.mark.parametrize("name", ["herb", "iiwa14"])
+def test_the_loaded_robot_carries_its_configs_joint_speed_limit(name):
+    """replay's speed check reads the robot's max_joint_speed: the config file's limits.max_joint_speed
+    (rad/s), read here from the YAML itself."""
+    raw = yaml.safe_load((Path(__file__).resolve().parents[1] / "configs" / f"{name}.yaml").read_text())
+    assert load_robot(load_robot_config(name)).max_joint_speed == raw["limits"]["max_joint_speed"]

@@ -65,6 +65,9 @@ CASES = {
     # a long attribute is quoted to its first 60 characters and its length
     "axis of 100 letters": (_sub(r'<axis xyz="0 0 1"/>', '<axis xyz="' + "z" * 100 + '"/>'),
                             "<urdf>: joint '/j1' <axis xyz> is '" + "z" * 60 + "... (100 characters)': not numbers"),
+    "axis of 50 numbers": (_sub(r'<axis xyz="0 0 1"/>', '<axis xyz="' + "0 " * 49 + '0"/>'),
+                           "<urdf>: joint '/j1' <axis xyz> is '" + "0 " * 30 + "... (99 characters)': it needs 3 "
+                           "numbers, not 50"),
     "zero axis": (_sub(r'<axis xyz="0 0 1"/>', '<axis xyz="0 0 0"/>'),
                   "<urdf>: joint '/j1' has axis [0.0, 0.0, 0.0]; it needs a non-zero direction"),
     "NaN origin": (_sub(r'xyz="0.22 0.14 0.346"', 'xyz="0.22 nan 0.346"'),
