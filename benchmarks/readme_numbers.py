@@ -274,15 +274,16 @@ def mutation_block() -> str:
                         r"\(seed (\d+)\)", report)
     if written is None:
         raise ValueError("benchmarks/mutation_report.md lacks its 'Written by ... on DATE at commit' line")
-    rows = re.findall(r"^\| `retarget_cli\.([\w.]+)` \| (\d+) \| \d+ \| (\d+) \| (\d+) \|.*\| (\d+)% \(.*?\) \| (\d+)% \|$",
+    # module | mutants | sampled | checked | killed | ... | killed of checked (CI) | killed of non-equivalent
+    rows = re.findall(r"^\| `retarget_cli\.([\w.]+)` \| \d+ \| \d+ \| (\d+) \| (\d+) \|.*\| (\d+)% \(.*?\) \| (\d+)% \|$",
                       report, re.MULTILINE)
     if not rows:
         raise ValueError("benchmarks/mutation_report.md has no per-module rows")
     when, commit, per_module, seed = written.groups()
-    checked = sum(int(row[2]) for row in rows)
-    killed = sum(int(row[3]) for row in rows)
-    weakest = min(int(row[5]) for row in rows)
-    cells = "; ".join(f"{module} {of_checked} % / {non_equivalent} %" for module, _, _, _, of_checked, non_equivalent in rows)
+    checked = sum(int(row[1]) for row in rows)
+    killed = sum(int(row[2]) for row in rows)
+    weakest = min(int(row[4]) for row in rows)
+    cells = "; ".join(f"{module} {of_checked} % / {non_equivalent} %" for module, _, _, of_checked, non_equivalent in rows)
     return (f"Last report: {when}, commit `{commit}`, {per_module} mutants per module (seed {seed}): {killed} of "
             f"{checked} checked mutants killed, and at least {weakest} % of the non-equivalent ones in every one of "
             f"the {len(rows)} modules (goal 90 %). Killed of checked / of non-equivalent, per module: {cells}.")

@@ -593,9 +593,10 @@ def test_extract_gives_compare_kernels_default_methods_and_caches_them_beside_th
     assert {m["role"] for m in methods if m["role"]}, "the matched rivals of c are in the default set"
     (stored,) = Path(outcome["cache"]).parent.glob(f"{outcome['key']}.methods-*.json")
     assert json.loads(stored.read_text()) == methods
-    stored.write_text(json.dumps([{"kind": "prior", "width": None, "curvature": None, "role": ""}]))
+    marker = [{"kind": "prior", "width": None, "curvature": None, "role": ""}]
+    stored.write_text(json.dumps(marker))
     again = extract_task(str(short_session), None, str(cache))  # the file is what a re-run uses
-    assert again["reused"] is True and again["methods"] == {"unnatural": [json.loads(stored.read_text())[0]]}
+    assert again["reused"] is True and again["methods"] == {"unnatural": marker}
 
 
 def test_a_grids_configs_each_evaluate_the_session_into_a_new_cache_folder(corpus, scheduler, tmp_path):
