@@ -6,8 +6,15 @@ full set takes days on two cores. This script runs a seeded random sample of eac
 through mutmut and writes ``benchmarks/mutation_report.md`` from mutmut's own verdicts, joined with
 ``benchmarks/mutation_survivors.yaml`` (why each surviving mutant is equivalent, or what is open).
 
-    python benchmarks/mutation_sample.py run [--per-module 20] [--seed 14] [--max-children 2]
-    python benchmarks/mutation_sample.py report [--per-module 20] [--seed 14]
+    python benchmarks/mutation_sample.py run [--per-module 40] [--seed N] [--max-children 2]
+    python benchmarks/mutation_sample.py report
+
+A score that tests were written against is no longer a measurement (issue 21): ``run`` without
+``--seed`` draws a fresh seed (``secrets``) and records it, with the sample size, in
+``benchmarks/mutation_run.yaml``; ``report`` reads that record, so the report is always of the last
+run's own draw. Seeds that tests were written against (``TUNED_SEEDS``) are refused, and fewer than
+``MIN_PER_MODULE`` per module too. The report's headline is killed of checked, with its interval;
+killed of non-equivalent stands beside it.
 
 Both are run from the project root. ``run`` calls ``mutmut run`` (which generates the mutants in
 ``mutants/`` first) with the sampled names; it can be stopped and started again: mutmut keeps its
@@ -32,6 +39,11 @@ ROOT = Path.cwd()
 MUTANTS = ROOT / "mutants"
 SURVIVORS = ROOT / "benchmarks" / "mutation_survivors.yaml"
 REPORT = ROOT / "benchmarks" / "mutation_report.md"
+RUN_RECORD = ROOT / "benchmarks" / "mutation_run.yaml"
+
+#: seeds whose survivors tests were written against (seed 14: about fifteen commits of 2026-12-19..23)
+TUNED_SEEDS = frozenset({14})
+MIN_PER_MODULE = 40
 
 # mutmut's exit codes (mutmut/stats.py): 1 and 3 kill; a timeout is an infinite loop caught, a kill too
 KILLED = {1, 3, 36, -24, 24, 152, 255}
@@ -180,11 +192,11 @@ def report(per_module: int, seed: int) -> None:
 def write_report(rows: list, listed: list, per_module: int, seed: int) -> None:
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     lines = [
-        "# Mutation testing report (issue 14)",
+        "# Mutation testing report (issues 14, 21)",
         "",
         f"Written by `python benchmarks/mutation_sample.py report` on {datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC "
         f"at commit `{commit}`, from mutmut's verdicts for a seeded sample of {per_module} mutants per module "
-        f"(seed {seed}).",
+        f"(seed {seed}, drawn fresh for this run and recorded in `benchmarks/mutation_run.yaml`).",
         "",
         "How it was run, on the idle 2-core machine, in a venv with the dependencies only",
         "(`pip install -e '.[test,mutation]' && pip uninstall -y retarget_cli`), then",
@@ -213,11 +225,38 @@ def write_report(rows: list, listed: list, per_module: int, seed: int) -> None:
     print(f"wrote {REPORT}")
 
 
+def record_run(per_module: int, seed: int | None) -> tuple[int, int]:
+    """The run's seed (drawn fresh unless given) and sample size, written to ``RUN_RECORD``."""
+    import secrets
+
+    import yaml
+
+    if per_module < MIN_PER_MODULE:
+        sys.exit(f"--per-module must be at least {MIN_PER_MODULE} (issue 21), got {per_module}")
+    if seed is None:
+        seed = secrets.randbits(32)
+    if seed in TUNED_SEEDS:
+        sys.exit(f"seed {seed} is one that tests were written against; leave --seed out to draw a fresh one")
+    RUN_RECORD.write_text(yaml.safe_dump({"seed": seed, "per_module": per_module,
+                                          "drawn": f"{datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC"}, sort_keys=False))
+    return per_module, seed
+
+
+def recorded_run() -> tuple[int, int]:
+    import yaml
+
+    if not RUN_RECORD.exists():
+        sys.exit(f"no {RUN_RECORD.name}: run `mutation_sample.py run` first (it draws and records the seed)")
+    raw = yaml.safe_load(RUN_RECORD.read_text())
+    return int(raw["per_module"]), int(raw["seed"])
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("action", choices=["run", "report"])
-    parser.add_argument("--per-module", type=int, default=20, help=f"mutants per module (at most {DRAW})")
-    parser.add_argument("--seed", type=int, default=14)
+    parser.add_argument("--per-module", type=int, default=MIN_PER_MODULE, help=f"mutants per module (at most {DRAW})")
+    parser.add_argument("--seed", type=int, default=None, help="run: the sample's seed (default: a fresh one, recorded)")
+    parser.add_argument("--resume", action="store_true", help="run: continue the recorded run (same seed and size)")
     parser.add_argument("--max-children", type=int, default=2)
     parser.add_argument("--all-survivors", action="store_true",
                         help="run: re-judge the survivors read as equivalent too")
@@ -225,9 +264,10 @@ def main() -> None:
     if not (ROOT / "pyproject.toml").exists():
         sys.exit("run from the project root")
     if args.action == "run":
-        run(args.per_module, args.seed, args.max_children, args.all_survivors)
+        per_module, seed = recorded_run() if args.resume else record_run(args.per_module, args.seed)
+        run(per_module, seed, args.max_children, args.all_survivors)
     else:
-        report(args.per_module, args.seed)
+        report(*recorded_run())
 
 
 if __name__ == "__main__":

@@ -54,8 +54,8 @@ retarget_cli.audit.x_audit_training__mutmut_60:
   kind: equivalent
   why: "limits come from the robot (RobotLimits, float with +-inf): np.asarray gives the same float array with or without dtype=float"
 retarget_cli.audit.x_check_side_effect__mutmut_14:
-  kind: equivalent
-  why: "the order of the per-joint magnitudes of one example: numpy's default sort is insertion sort, which is stable, below 17 elements, and an arm has at most 7-9 joints here; only exact ties could differ"
+  kind: open
+  why: "re-judged 2026-12-24 (issue 21): NOT equivalent. numpy's default sort is not guaranteed stable below 17 elements (on an AVX-512 machine it dispatches to a SIMD sort), so when residuals tie the audit can name a different side-effect joint; the sort stays kind='stable' and needs a test with tied residuals"
 retarget_cli.robot.x__axis_frame__mutmut_10:
   kind: equivalent
   why: "the z-axis shortcut is a speed-up: without it the general branch returns a rotation about z (S e_z = e_z), which the step's unframe undoes, so poses agree to 1e-15"
@@ -102,7 +102,8 @@ retarget_cli.logs.protowire.x__transform__mutmut_10:
   kind: equivalent
   why: "the -1 in axes[3:] marks an axis absent from the message; every reader of those offsets asks only offset >= 0 (_translation's overwrite check, _Reader's template rule), so -2 marks it just as well"
 retarget_cli.sweep.x_evaluate_task__mutmut_14:
-  kind: equivalent
+  kind: open
+  rejudged: "2026-12-24 (issue 21): NOT equivalent: skipping the block evaluation path is a behaviour change (another code path, other cost, other failure handling), whatever the rows; left open until a test pins which path ran"
   why: "without methods compare_kernels_adapter returns the default MethodSettings, not metric dicts: {**metrics} then raises TypeError, which the except sends to the method-by-method path, and that path gives the same rows; only the cost differs (each method sets the session's far grid up again), which bench_sweep measures"
 retarget_cli.model_io.x__read_snapshots__mutmut_199:
   kind: equivalent
