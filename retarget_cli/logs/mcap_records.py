@@ -71,6 +71,8 @@ class Damage:
     """
 
     chunks: int = 0  # chunk records found damaged
+    disagreements: int = 0  # counts read that exceed what the file's statistics (or a bag's index, metadata) state
+    counted: bool = False  # a bag's index or metadata.yaml states the counts (as Statistics does for MCAP)
     regions: int = 0  # stretches between records that could not be read (a zeroed chunk is one)
     missing: int = 0  # chunks the file's statistics list that were not found (a removed or zeroed chunk)
     data_crc_mismatch: bool = False
@@ -91,11 +93,33 @@ class Damage:
 
     @property
     def any(self) -> bool:
-        return bool(self.chunks or self.regions or self.missing or self.data_crc_mismatch or sum(self.messages_lost.values()))
+        return bool(self.chunks or self.regions or self.missing or self.data_crc_mismatch or self.disagreements
+                    or sum(self.messages_lost.values()))
 
     def note(self, offset: int, text: str) -> None:
+        """Keep one of the first few faults: ``byte N: text`` (``offset`` -1: a fault with no position)."""
         if len(self.details) < 5:
-            self.details.append(f"byte {offset}: {text}")
+            self.details.append(text if offset < 0 else f"byte {offset}: {text}")
+
+    def lose(self, key: int, count: int, text: str) -> None:
+        """``count`` messages known lost (``key``: their channel id; a negative key for messages on no
+        channel), with ``text`` naming them (the topic, the file) among the details."""
+        if count > 0:
+            self.messages_lost[key] = self.messages_lost.get(key, 0) + count
+            self.note(-1, text)
+
+    def merge(self, other: Damage, where: str) -> None:
+        """Add ``other``'s damage (one file of a recording split in several, ``where``) to this."""
+        self.chunks += other.chunks
+        self.regions += other.regions
+        self.missing += other.missing
+        self.disagreements += other.disagreements
+        self.data_crc_mismatch |= other.data_crc_mismatch
+        self.counted |= other.counted or other.statistics is not None
+        for key, count in other.messages_lost.items():
+            self.messages_lost[key] = self.messages_lost.get(key, 0) + count
+        for text in other.details:
+            self.note(-1, f"{where}: {text}")
 
     def finish(self) -> None:
         """Count chunks and messages the file's own Statistics say exist but were not read."""
@@ -119,6 +143,9 @@ class Damage:
                 lost = count - self.read_per_channel.get(channel, 0)
                 if lost > 0:
                     self.messages_lost[channel] = lost
+                elif lost < 0:  # more than the statistics state: the summary or the data is not what was written
+                    self.disagreements += 1
+                    self.note(-1, f"{-lost} more message(s) on channel {channel} than the file's statistics state ({count})")
         else:
             for channel, lost in self._index_lost.items():
                 self.messages_lost[channel] = self.messages_lost.get(channel, 0) + lost

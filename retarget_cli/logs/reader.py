@@ -63,14 +63,14 @@ A median frame rate outside 1 Hz..1 kHz is a warning naming the likely unit mist
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 from mcap.records import Channel, Message, Metadata, Schema
 
 from ..config import RobotConfig, SessionDefaults
-from ..errors import RetargetError
+from ..errors import RetargetError, clipped
 from ..session import (EXAMPLES_TOPIC, INTENDED_TOPIC, SKELETON_JOINTS, Examples, LogDamage, Session, StreamInfo, nearest_frames,
                        rate_warnings)
 from . import decoders, formats, operator, protobuf, ros1, schemas
@@ -124,13 +124,19 @@ def read_log(path: str | os.PathLike[str], config: RobotConfig | None = None,
     path = Path(path)
     settings = config.session if config is not None else SessionDefaults()
     kind = formats.kind_of(path)
+    notes: list[str] = []
+    if kind == "folder":  # no metadata.yaml: the one recording inside, with a note, or a one-line error
+        path, kind, note = _recording_in_folder(path)
+        notes.append(note)
     if kind == "bvh":  # motion capture: no topics, an actor as the operator (logs/bvh.py)
         from .bvh import read_bvh
 
         session, size = read_bvh(path, (options or formats.ReadOptions()).bvh_scale)
+        if notes:
+            session = replace(session, warnings=(*notes, *session.warnings))
         stream = session.skeleton_stream
         return LogContents(session, [TopicInfo(stream.topic, stream.schema, stream.encoding, stream.messages)], size)
-    scan = _Scan(path, settings, user=(options or formats.ReadOptions()).user)
+    scan = _Scan(path, settings, user=(options or formats.ReadOptions()).user, warnings=notes)
     if kind in ("bag", "rosbag2"):  # ROS bags: the same pass, fed by rosbags (logs/bags.py)
         from .bags import scan_bag
 
@@ -156,6 +162,22 @@ def check_example_joints(examples: Examples, arm_joints: tuple[str, ...], where:
 # ----------------------------------------------------------------------------- opening
 
 
+def _recording_in_folder(folder: Path) -> tuple[Path, str, str]:
+    """The one session file in a folder without ``metadata.yaml`` (a rosbag2 recording whose metadata
+    was lost, or a folder holding one log), its kind and a note; else a one-line error."""
+    if not folder.exists():
+        raise RetargetError(f"{folder}: no such file")
+    found = sorted(p for p in folder.iterdir() if p.suffix.lower() in SESSION_SUFFIXES and p.is_file())
+    if len(found) != 1:
+        held = ", ".join(clipped(p.name, 80) for p in found[:5]) or "no .mcap, .bag, .db3 or .bvh file"
+        raise RetargetError(f"{folder}: a folder without metadata.yaml is not a rosbag2 recording (it holds {held}); "
+                            "name one session file in it instead")
+    inner = found[0]
+    note = (f"{folder}: no metadata.yaml; read {inner.name}, the one recording inside, alone "
+            "(its message counts are not checked against the folder's metadata)")
+    return inner, formats.kind_of(inner), note
+
+
 def _check_file(path: Path) -> int:
     if not path.exists():
         raise RetargetError(f"{path}: no such file")
@@ -164,13 +186,12 @@ def _check_file(path: Path) -> int:
     try:
         size = path.stat().st_size
         with open(path, "rb") as handle:
-            head = handle.read(len(_MAGIC))
+            head = handle.read(4096)  # enough to tell an LFS pointer or a URDF (formats.not_a_session)
     except OSError as exc:
         raise RetargetError(f"{path}: cannot read ({exc.strerror})") from exc
-    if size == 0:
-        raise RetargetError(f"{path}: empty file (0 bytes), not an MCAP log")
-    if head != _MAGIC:
-        raise RetargetError(f"{path}: not an MCAP file (no MCAP magic at the start)")
+    if head[:len(_MAGIC)] != _MAGIC:
+        reason = formats.not_a_session(path, head, size)
+        raise RetargetError(f"{path}: {reason or 'not an MCAP file (no MCAP magic at the start)'}")
     return size
 
 
@@ -782,7 +803,7 @@ class _Scan:
         damage = self.damage
         if not damage.any:
             return None
-        known = bool(damage.messages_lost) or damage.statistics is not None  # else: nothing says how many
+        known = bool(damage.messages_lost) or damage.statistics is not None or damage.counted  # else: nothing says how many
         messages = sum(damage.messages_lost.values()) if known else None
         frames = None
         if known:
