@@ -80,6 +80,7 @@ from .writer import METADATA_NAME
 
 _MAGIC = b"\x89MCAP0\r\n"
 _JOINT_INDEX = {name: i for i, name in enumerate(SKELETON_JOINTS)}
+_TIME_LIMIT = 1 << 63  # log times at or past this do not fit the int64 nanoseconds the reader keeps
 _USERS = 1 << 16  # code = user * len(SKELETON_JOINTS) + joint; user 0 = no suffix
 # MCAP does not require messages in log-time order (`mcap doctor` only warns); this reader reads in
 # file order, which keeps one streaming pass for indexed, summary-less and truncated files alike.
@@ -156,7 +157,7 @@ def check_example_joints(examples: Examples, arm_joints: tuple[str, ...], where:
             continue
         used = np.flatnonzero(np.isfinite(examples.targets[:, k]))
         first = int(examples.numbering()[used[0]]) if used.size else 0
-        raise RetargetError(f"{where}: example {first} names joint {name!r}; valid: {', '.join(arm_joints)}")
+        raise RetargetError(f"{where}: example {first} names joint {_q(name)}; valid: {', '.join(arm_joints)}")
 
 
 # ----------------------------------------------------------------------------- opening
@@ -221,7 +222,7 @@ class _SkeletonStream:
     def __init__(
         self, path: Path, topic: str, schema: str, encoding: str, decode, parents, min_confidence: float, window_ns: int
     ) -> None:
-        self.where = f"{path}: topic {topic}"
+        self.where = f"{path}: topic {clipped(topic, 200)}"
         self.topic, self.schema, self.encoding, self.decode = topic, schema, encoding, decode
         self.parents = parents  # decoded only for messages bringing a joint-like frame name not seen before
         self.min_confidence = min_confidence
@@ -379,7 +380,7 @@ class _SkeletonStream:
                 "(the later reading kept); if log times are not capture times (a coarse /clock), frames have been merged"
             )
         if self.unknown_names:
-            shown = ", ".join(sorted(map(str, self.unknown_names))[:6])
+            shown = ", ".join(_q(n, False) for n in sorted(map(str, self.unknown_names))[:6])
             notes.append(f"{self.topic}: ignored {len(self.unknown_names)} frame names that are not skeleton joints ({shown})")
         return times, positions, notes
 
@@ -422,7 +423,7 @@ class _SkeletonStream:
         if passed:
             _, name, parent = self.nested[passed[0]]
             notes.append(f"{self.topic}: ignored user(s) {', '.join(map(str, passed))}: joint-like frames hang from other "
-                         f"joint frames ({name!r} under {parent!r}), a robot's links or a nested skeleton, not a tracked person")
+                         f"joint frames ({_q(name)} under {_q(parent)}), a robot's links or a nested skeleton, not a tracked person")
         if user is not None:
             if user not in spans:
                 listing = ", ".join(f"{u} ({spans[u][2]} frames)" for u in sorted(spans))
@@ -455,7 +456,7 @@ class _SkeletonStream:
         if nested:  # no flat user to read instead: refuse rather than read relative translations
             message, name, parent = min(nested)
             raise RetargetError(
-                f"{self.where} message {message}: joint frame {name!r} hangs from joint frame {parent!r}; "
+                f"{self.where} message {message}: joint frame {_q(name)} hangs from joint frame {_q(parent)}; "
                 "only skeletons whose joints all hang from one sensor frame are read"
             )
         return np.asarray(sorted(taken), dtype=np.int64)
@@ -495,7 +496,7 @@ class _JointStream:
     """
 
     def __init__(self, path: Path, topic: str, schema: str, encoding: str, decode) -> None:
-        self.where = f"{path}: topic {topic}"
+        self.where = f"{path}: topic {clipped(topic, 200)}"
         self.topic, self.schema, self.encoding, self.decode = topic, schema, encoding, decode
         self.times: list[int] = []
         self.data: list[bytes] = []
@@ -568,9 +569,23 @@ class _JointStream:
 
 def _frame_names(stream: _SkeletonStream) -> str:
     """The frame names a skeleton-schema topic held, for the error when none is a joint."""
-    names = sorted(map(str, stream.unknown_names))
-    names += [f"{name} under {parent}" for _, name, parent in stream.nested.values()]
+    names = [_q(n, False) for n in sorted(map(str, stream.unknown_names))[:7]]
+    names += [f"{_q(name, False)} under {_q(parent, False)}" for _, name, parent in stream.nested.values()]
     return ", ".join(names[:6]) + (", ..." if len(names) > 6 else "") if names else "none"
+
+
+def _q(name: object, quoted: bool = True) -> str:
+    """A name from the file (frame, topic, joint, schema) as error text: at most 60 characters and its size."""
+    text = repr(name) if quoted else str(name)
+    return clipped(text, 60)
+
+
+def _listing(items: list[str], limit: int = 20) -> str:
+    """``a, b, c`` of at most ``limit`` items, then how many more (a file may hold thousands of topics)."""
+    if not items:
+        return "none"
+    more = f", ... ({len(items) - limit} more)" if len(items) > limit else ""
+    return ", ".join(items[:limit]) + more
 
 
 def _is_float(value: object) -> bool:
@@ -642,6 +657,9 @@ class _Scan:
         self.counts[channel_id] = self.counts.get(channel_id, 0) + 1
         stream = self.skeletons.get(channel_id) or self.joints.get(channel_id)
         if stream is not None:
+            if log_time >= _TIME_LIMIT:  # MCAP's uint64; times of the streams read are int64 ns (numpy arrays)
+                raise RetargetError(f"{stream.where} message {stream.messages}: log time {log_time} ns is 2^63 ns "
+                                    "or later (after the year 2262), beyond the int64 nanoseconds times are read as")
             stream.add(log_time, data)
 
     def add_channel(self, channel: Channel, schema: Schema | None) -> None:
@@ -678,7 +696,7 @@ class _Scan:
         try:
             return self._schema_decoder(channel, schema, kind)
         except decoders.DecodeError as exc:
-            raise RetargetError(f"{self.path}: topic {channel.topic}: {exc}") from None
+            raise RetargetError(f"{self.path}: topic {_q(channel.topic, False)}: {clipped(str(exc), 400)}") from None
 
     def _schema_decoder(self, channel: Channel, schema: Schema | None, kind: str):
         name = _schema_name(schema)
@@ -686,7 +704,7 @@ class _Scan:
         if name not in expected:
             if channel.topic in (self.settings.skeleton_topic, self.settings.example_topic):
                 valid = ", ".join(expected)
-                raise RetargetError(f"{self.path}: topic {channel.topic} has schema {name!r}; valid: {valid}")
+                raise RetargetError(f"{self.path}: topic {_q(channel.topic, False)} has schema {_q(name)}; valid: {valid}")
             return None
         encoding = expected[name]
         if encoding == "ros2msg" and channel.message_encoding == "json":
@@ -696,12 +714,12 @@ class _Scan:
         if encoding == "json" and channel.message_encoding == protobuf.ENCODING:
             # The Foxglove SDK's default: the same schemas as protobuf, with the FileDescriptorSet in the file.
             if schema.encoding != protobuf.ENCODING:
-                self.unread.append(f"{channel.topic}: {name} in protobuf with schema encoding {schema.encoding!r} is not read")
+                self.unread.append(f"{_q(channel.topic, False)}: {_q(name, False)} in protobuf with schema encoding {schema.encoding!r} is not read")
                 return None
             return protobuf.joints(schema) if kind == "joints" else protobuf.skeleton(schema)
         if encoding == "json":
             if channel.message_encoding != "json":
-                self.unread.append(f"{channel.topic}: {name} in {channel.message_encoding!r} encoding is not read (json or protobuf only)")
+                self.unread.append(f"{_q(channel.topic, False)}: {_q(name, False)} in {_q(channel.message_encoding)} encoding is not read (json or protobuf only)")
                 return None
             if kind == "joints":
                 return decoders.json_joints
@@ -710,7 +728,7 @@ class _Scan:
             text = schema.data.decode("utf-8", "replace")
             return ros1.skeleton(name, text) if kind == "skeleton" else ros1.joints(name, text)
         if channel.message_encoding != "cdr" or schema.encoding != "ros2msg":
-            self.unread.append(f"{channel.topic}: {name} as {channel.message_encoding}/{schema.encoding} is not read (cdr/ros2msg only)")
+            self.unread.append(f"{_q(channel.topic, False)}: {_q(name, False)} as {_q(channel.message_encoding, False)}/{_q(schema.encoding, False)} is not read (cdr/ros2msg only)")
             return None
         return decoders.ros2_skeleton(schema) if kind == "skeleton" else decoders.ros2_joints(schema)
 
@@ -723,7 +741,8 @@ class _Scan:
         ]
 
     def _no_skeleton(self) -> RetargetError:
-        listing = ", ".join(f"{t.topic} ({t.schema}, {t.messages} message{'' if t.messages == 1 else 's'})" for t in self.topics()) or "none"
+        listing = _listing([f"{_q(t.topic, False)} ({_q(t.schema, False)}, {t.messages} message{'' if t.messages == 1 else 's'})"
+                            for t in self.topics()])
         cut = " (file is truncated)" if self.truncated else ""
         wanted = self.settings.skeleton_topic
         looked = f"topic {wanted!r}" if wanted else f"a {' or '.join(schemas.SKELETON_SCHEMAS)} topic"
@@ -731,7 +750,7 @@ class _Scan:
         # A topic of a skeleton schema whose messages name no tracked joint (a robot's /tf, a
         # tracker that saw nobody): say what it held, or "no skeleton stream" reads as a wrong schema.
         empty = "".join(
-            f"; {s.topic} holds no skeleton joint (frame names: {_frame_names(s)}; read: torso, neck, "
+            f"; {_q(s.topic, False)} holds no skeleton joint (frame names: {_frame_names(s)}; read: torso, neck, "
             "right_shoulder, ... in openni_tracker, Azure Kinect or MediaPipe spelling, hanging from one sensor frame)"
             for s in self.skeletons.values() if s.skeleton_frames() == 0
         )
@@ -746,7 +765,7 @@ class _Scan:
             raise self._no_skeleton()
         best = max(candidates, key=lambda s: frames[id(s)])
         if len(candidates) > 1:
-            listing = ", ".join(f"{s.topic} ({frames[id(s)]} frames)" for s in candidates)
+            listing = _listing([f"{_q(s.topic, False)} ({frames[id(s)]} frames)" for s in candidates])
             self.warnings.append(f"several skeleton topics ({listing}); using {best.topic}, the one with most frames")
         return best
 
@@ -769,17 +788,17 @@ class _Scan:
         self.warnings += notes
         if times.size == 0:
             raise self._no_skeleton()
-        self.warnings += rate_warnings(times, f"{self.path}: topic {skeleton.topic}")
+        self.warnings += rate_warnings(times, skeleton.where)
         if self.settings.example_topic and examples_stream is None:
-            listing = ", ".join(t.topic for t in self.topics())
-            raise RetargetError(f"{self.path}: example topic {self.settings.example_topic!r} not found; topics present: {listing}")
+            listing = _listing([_q(t.topic, False) for t in self.topics()])
+            raise RetargetError(f"{self.path}: example topic {_q(self.settings.example_topic)} not found; topics present: {listing}")
         examples = self._examples(examples_stream, times)
         intended_stream = self._joint_stream(None, INTENDED_TOPIC, None)
         intended, intended_names = self._intended(intended_stream, times)
         self.warnings += self.unread
         unused = [s.topic for s in self.joints.values() if s not in (examples_stream, intended_stream)]
         if unused:
-            self.warnings.append(f"joint-state topics not used as examples: {', '.join(unused)}")
+            self.warnings.append(f"joint-state topics not used as examples: {_listing([_q(t, False) for t in unused])}")
         return Session(
             source=str(self.path),
             times_ns=times,
@@ -829,7 +848,7 @@ class _Scan:
         self.warnings += notes
         bad = stream.given & ~np.isfinite(targets)  # NaN, inf or null where a position was given
         for k, j in zip(*np.nonzero(bad)):
-            self.warnings.append(f"{stream.topic} example {int(k)}: joint {names[j]} has a non-finite position "
+            self.warnings.append(f"{stream.topic} example {int(k)}: joint {_q(names[j], False)} has a non-finite position "
                                  f"({float(targets[k, j])}); left out (the example does not constrain it)")
         targets = np.where(np.isfinite(targets), targets, np.nan)
         index, ok, distance = nearest_frames(times, frame_times, int(round(self.settings.example_tolerance_ms * 1e6)))
