@@ -251,9 +251,12 @@ def test_a_damaged_protobuf_schema_is_one_line_naming_the_topic(tmp_path):
         read_session(path)
 
 
-def test_nested_joint_frames_are_refused_not_misread(tmp_path):
+def test_nested_joint_frames_are_composed_not_misread(tmp_path):
+    """A joint under a joint holds a relative translation: it is composed to the root (the elbow is
+    shoulder + offset, by hand), not read as a position in the sensor frame."""
     transforms = [{"parent_frame_id": "camera", "child_frame_id": "right_shoulder", "translation": {"x": 0.2}},
                   {"parent_frame_id": "right_shoulder", "child_frame_id": "right_elbow", "translation": {"z": -0.3}}]
     path = _json_log(tmp_path / "nested.mcap", [(T0, json.dumps({"transforms": transforms}).encode())])
-    with pytest.raises(RetargetError, match=r"message 0: joint frame 'right_elbow' hangs from joint frame 'right_shoulder'"):
-        read_session(path)
+    session = read_session(path)
+    np.testing.assert_allclose(session.joint("right_elbow")[0], [0.2, 0.0, -0.3])
+    assert any("transform tree" in w and "'camera'" in w for w in session.warnings)

@@ -224,15 +224,14 @@ def test_a_blank_or_comment_only_section_in_a_schema_hides_no_dependency(tmp_pat
 # ----------------------------------------------------------------------------- ROS 1 parents
 
 
-def test_nested_joint_frames_in_a_ros1_bag_are_refused_not_misread(tmp_path, monkeypatch, capsys):
-    """Parent frames of a ROS 1 TFMessage come from the generic decoder (``decoders.object_parents``)."""
+def test_nested_joint_frames_in_a_ros1_bag_are_composed_not_misread(tmp_path):
+    """Parent frames and rotations of a ROS 1 TFMessage come from the generic decoder (``decoders.object_poses``):
+    the elbow under the shoulder is composed to the sensor frame (by hand: (2, 0.2, 0.5) + (0, 0, -0.3))."""
     path = tmp_path / "nested.bag"
     arm = [("camera", "right_shoulder", (2.0, 0.2, 0.5)), ("right_shoulder", "right_elbow", (0.0, 0.0, -0.3))]
     write_bag(path, [(T0, arm), (T0 + PERIOD, arm)], [], "bag")
-    code, out, err = run_cli(monkeypatch, capsys, "inspect", path, "--config", "herb")
-    assert (code, out) == (2, "")
-    assert err == (f"error: {path}: topic /tf message 0: joint frame 'right_elbow' hangs from joint frame "
-                   "'right_shoulder'; only skeletons whose joints all hang from one sensor frame are read\n")
+    session = read_session(path)
+    np.testing.assert_allclose(session.joint("right_elbow"), [[2.0, 0.2, 0.2]] * 2)
 
 
 # ----------------------------------------------------------------------------- ROS 1 errors

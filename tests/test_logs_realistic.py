@@ -262,14 +262,15 @@ def test_openni_frame_names_with_slashes_and_either_sensor_parent(tmp_path, layo
     np.testing.assert_array_equal(session.positions, positions)
 
 
-def test_nested_joint_frames_are_refused_even_when_the_first_message_is_flat(tmp_path):
-    """A per-joint tracker whose later joints hang from other joints holds relative translations."""
-    messages = [(T0, [("camera_depth_frame", "torso_1", np.zeros(3))]),
+def test_nested_joint_frames_are_composed_even_when_the_first_message_is_flat(tmp_path):
+    """A per-joint tracker whose later joints hang from other joints holds relative translations: composed."""
+    messages = [(T0, [("camera_depth_frame", "torso_1", np.array([1.0, 0, 0]))]),
                 (T0 + 10_000, [("torso_1", "neck_1", np.array([0, 0, 0.4]))])]
     path = tmp_path / "nested.mcap"
     write_stream(path, messages, "ros2")
-    with pytest.raises(RetargetError, match=r"message 1: joint frame 'neck_1' hangs from joint frame 'torso_1'"):
-        read_session(path)
+    session = read_session(path)
+    np.testing.assert_array_equal(session.joint("neck")[0], [1.0, 0.0, 0.4])
+    np.testing.assert_array_equal(session.joint("torso")[0], [1.0, 0.0, 0.0])
 
 
 NAO_LINKS = (("base_link", "torso"), ("torso", "Neck"), ("Neck", "Head"), ("torso", "RShoulder"), ("RBicep", "RElbow"))
@@ -417,6 +418,6 @@ def test_json_of_ros2_messages_from_a_bridge(tmp_path):
     assert session.frame_count == 3 and session.skeleton_stream.encoding == "json"
     np.testing.assert_array_equal(session.joint("neck")[:, 0], [0.0, 1.0, 2.0])
     np.testing.assert_array_equal(session.examples.frame_index, [1])
-    write(tmp_path / "nested.mcap", "torso_1")
-    with pytest.raises(RetargetError, match=r"joint frame 'neck_1' hangs from joint frame 'torso_1'"):
-        read_session(tmp_path / "nested.mcap")
+    write(tmp_path / "nested.mcap", "torso_1")  # a tree: the neck composed onto the torso (x: k + k, z: 1 + 1)
+    nested = read_session(tmp_path / "nested.mcap")
+    np.testing.assert_array_equal(nested.joint("neck"), [[2.0 * k, 0.0, 2.0] for k in range(3)])

@@ -106,6 +106,68 @@ def json_parents(data: bytes) -> list:
     return [transform.get("parent_frame_id", (transform.get("header") or {}).get("frame_id")) for transform in transforms]
 
 
+PoseDecoder = Callable[[bytes], tuple[list, list, list]]
+_IDENTITY = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
+
+
+def json_poses(single: bool) -> PoseDecoder:
+    """``bytes -> (child frame ids, parent frame ids, flat [tx, ty, tz, qx, qy, qz, qw, ...])`` of a
+    FrameTransforms (or, ``single``, one FrameTransform) message: a transform tree's local poses (a
+    missing rotation is the identity, a missing axis 0, as the schemas' defaults)."""
+
+    def poses(data: bytes) -> tuple[list, list, list]:
+        message = _loads(data)
+        transforms = [message] if single else message["transforms"]
+        if not isinstance(transforms, list):
+            raise DecodeError("'transforms' is not an array")
+        children, parents, values = [], [], []
+        for transform in transforms:
+            nested = transform.get("transform") or {}
+            translation = transform.get("translation") or nested.get("translation") or {}
+            rotation = transform.get("rotation") or nested.get("rotation") or _IDENTITY
+            children.append(transform["child_frame_id"])
+            parents.append(transform.get("parent_frame_id", (transform.get("header") or {}).get("frame_id")))
+            values += (translation.get("x", 0.0), translation.get("y", 0.0), translation.get("z", 0.0),
+                       rotation.get("x", 0.0), rotation.get("y", 0.0), rotation.get("z", 0.0), rotation.get("w", 1.0))
+        return children, parents, values
+
+    return poses
+
+
+def object_poses(decode: Callable[[bytes], Any]) -> PoseDecoder:
+    """Local poses (see ``json_poses``) from a generic decoder (``TransformStamped`` or foxglove
+    ``FrameTransform`` objects): ROS 2 (``mcap_ros2``), ROS 1 (rosbags) and protobuf."""
+
+    def poses(data: bytes) -> tuple[list, list, list]:
+        children, parents, values = [], [], []
+        for t in decode(data).transforms:
+            p = _translation(t)
+            q = _rotation(t)
+            children.append(t.child_frame_id)
+            parents.append(_parent(t))
+            values += (p.x, p.y, p.z, q.x, q.y, q.z, q.w)
+        return children, parents, values
+
+    return poses
+
+
+def ros2_poses(schema: Schema) -> PoseDecoder:
+    return object_poses(_generic_decoder(schema))
+
+
+def _rotation(transform: Any) -> Any:
+    if hasattr(transform, "transform"):
+        return transform.transform.rotation
+    if hasattr(transform, "HasField") and not transform.HasField("rotation"):  # protobuf: unset is the identity
+        return _Identity
+    return transform.rotation
+
+
+class _Identity:
+    x = y = z = 0.0
+    w = 1.0
+
+
 def ros2_parents(schema: Schema) -> Callable[[bytes], list]:
     """Parent frame ids (``header.frame_id``) of a TFMessage, via the generic decoder.
 

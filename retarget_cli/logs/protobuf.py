@@ -128,3 +128,20 @@ def joints(schema: Schema) -> Callable[[bytes], tuple[Any, Any]]:
     read = _or_generic(reader, generic)
     read.wire = reader  # type: ignore[attr-defined]
     return read
+
+
+def poses(schema: Schema) -> Callable[[bytes], tuple[list, list, list]]:
+    """Local poses of a FrameTransforms (or FrameTransform) message, for a transform tree
+    (``decoders.object_poses``; generic decoder only: tree files are read twice, this pass is not hot)."""
+    from .decoders import object_poses
+
+    decode, _ = _message_decoder(schema)
+    transforms_of = _transforms_of(schema, decode)
+
+    class _Message:
+        __slots__ = ("transforms",)
+
+        def __init__(self, transforms: Any) -> None:
+            self.transforms = transforms
+
+    return object_poses(lambda data: _Message(transforms_of(data)))

@@ -137,7 +137,14 @@ def read_log(path: str | os.PathLike[str], config: RobotConfig | None = None,
             session = replace(session, warnings=(*notes, *session.warnings))
         stream = session.skeleton_stream
         return LogContents(session, [TopicInfo(stream.topic, stream.schema, stream.encoding, stream.messages)], size)
-    scan = _Scan(path, settings, user=(options or formats.ReadOptions()).user, warnings=notes)
+    user = (options or formats.ReadOptions()).user
+    try:
+        return _scan_and_assemble(path, kind, _Scan(path, settings, user=user, warnings=list(notes)))
+    except _TreeNeeded:  # joints hang from joints: read again, keeping the skeleton's messages to compose the tree
+        return _scan_and_assemble(path, kind, _Scan(path, settings, user=user, warnings=list(notes), tree=True))
+
+
+def _scan_and_assemble(path: Path, kind: str, scan: _Scan) -> LogContents:
     if kind in ("bag", "rosbag2"):  # ROS bags: the same pass, fed by rosbags (logs/bags.py)
         from .bags import scan_bag
 
@@ -220,11 +227,16 @@ class _SkeletonStream:
     """
 
     def __init__(
-        self, path: Path, topic: str, schema: str, encoding: str, decode, parents, min_confidence: float, window_ns: int
+        self, path: Path, topic: str, schema: str, encoding: str, decode, parents, min_confidence: float, window_ns: int,
+        poses=None,
     ) -> None:
         self.where = f"{path}: topic {clipped(topic, 200)}"
         self.topic, self.schema, self.encoding, self.decode = topic, schema, encoding, decode
         self.parents = parents  # decoded only for messages bringing a joint-like frame name not seen before
+        # A transform tree (``poses``: the factory of the local-pose decoder): messages kept raw, nesting
+        # not refused; ``compose_tree`` turns translations into root-frame positions before ``build``.
+        self.poses = poses
+        self.raw: list[bytes] = []
         self.min_confidence = min_confidence
         self.window_ns = window_ns
         self.codes: list[int] = []
@@ -248,6 +260,8 @@ class _SkeletonStream:
     def add(self, log_time: int, data: bytes) -> None:
         index = self.messages
         self.messages += 1
+        if self.poses is not None:
+            self.raw.append(data)
         if self.last_time is not None and log_time < self.last_time:
             raise RetargetError(
                 f"{self.where} message {index}: log time {log_time} ns goes backwards "
@@ -315,7 +329,7 @@ class _SkeletonStream:
             if any(not isinstance(name, str) for name in new):
                 raise TypeError("child_frame_id is not a string")
             parent_of: dict = {}
-            if any(canonical_joint(name)[0] is not None for name in new):
+            if self.poses is None and any(canonical_joint(name)[0] is not None for name in new):
                 try:
                     parent_of = dict(zip(key, self.parents(data)))
                 except (decoders.DecodeError, KeyError, TypeError, AttributeError, ValueError):
@@ -340,6 +354,76 @@ class _SkeletonStream:
         if len(self._names) < 65536:  # bounded: whole-frame logs with gaps see many subsets
             self._names[key] = info
         return info
+
+    def decode_poses(self) -> list[tuple[list, list, list]]:
+        """Every message's local poses (a transform tree), one-line errors naming the message."""
+        decode = self.poses()
+        found = []
+        for index, data in enumerate(self.raw):
+            try:
+                children, parents, values = decode(data)
+            except (decoders.DecodeError, KeyError, TypeError, AttributeError, ValueError) as exc:
+                raise RetargetError(f"{self.where} message {index} does not match schema {self.schema} ({_reason(exc)})") from None
+            found.append((children, parents, values))
+        return found
+
+    def compose_tree(self, static: list[tuple[list, list, list]], static_topics: list[str]) -> list[str]:
+        """Replace each joint reading's translation (relative to its parent) by its position in the tree's
+        root frame (``logs.tftree``), with ``static`` transforms (latched, every time); readings whose chain
+        reaches no root are left out (gaps). Returns notes."""
+        from .tftree import compose
+
+        names: dict[str, int] = {}
+        ids = lambda seq: [names.setdefault(n if isinstance(n, str) else "", len(names)) for n in seq]  # noqa: E731
+        children, parents, values, message = [], [], [], []
+        counts = np.diff(np.asarray([*self.message_starts, len(self.codes)], dtype=np.int64))
+        kept = []  # reading index of each entry of self.codes, in order
+        for index, (child, parent, local) in enumerate(self.decode_poses()):
+            if counts[index]:
+                if len(child) != counts[index]:
+                    raise RetargetError(f"{self.where} message {index} does not match schema {self.schema} (transform count)")
+                kept.extend(range(len(children), len(children) + len(child)))
+            children += ids(child)
+            parents += ids(parent)
+            values += local
+            message += [index] * len(child)
+        for child, parent, local in static:
+            children += ids(child)
+            parents += ids(parent)
+            values += local
+            message += [-1] * len(child)
+        message_of = np.asarray(message, dtype=np.int64)
+        horizon = message_of.copy()
+        codes = np.asarray(self.codes, dtype=np.int64)
+        kept_at = np.asarray(kept, dtype=np.int64)
+        joint = codes >= 0
+        if joint.any():  # a joint reading's parent may come later in the same tracker frame
+            key = (codes[joint] // len(SKELETON_JOINTS)) * (int(np.max(self.frames)) + 1) + np.asarray(self.frames)[joint]
+            groups, inverse = np.unique(key, return_inverse=True)
+            last = np.full(groups.size, -1, dtype=np.int64)
+            np.maximum.at(last, inverse, message_of[kept_at[joint]])
+            horizon[kept_at[joint]] = last[inverse]
+        try:
+            local = np.asarray(values, dtype=np.float64).reshape(-1, 7)
+        except (TypeError, ValueError, OverflowError):
+            raise RetargetError(f"{self.where}: a transform's translation or rotation is not a number") from None
+        tree = compose(np.asarray(children, dtype=np.int64), np.asarray(parents, dtype=np.int64), local, message_of, horizon)
+        self.xyz = tree.positions[kept_at].reshape(-1).tolist()
+        unresolved = joint & ~tree.resolved[kept_at]
+        notes = []
+        if unresolved.any():
+            self.codes = np.where(unresolved, -1, codes).tolist()
+            notes.append(f"{self.topic}: {int(unresolved.sum())} joint readings left out: their parent chain reaches no "
+                         "root frame (a parent not yet published, a cycle, or a zero quaternion on the way)")
+        frame_names = {v: k for k, v in names.items()}
+        roots = sorted({frame_names[int(r)] for r in tree.root[kept_at[joint & tree.resolved[kept_at]]]})
+        static_text = f", with static transforms from {', '.join(map(_q, static_topics))}" if static_topics else ""
+        notes.append(f"{self.topic}: a transform tree: joint positions composed along their parent chains to the root "
+                     f"frame {', '.join(_q(r) for r in roots[:3]) or 'none'}{static_text}")
+        if len(roots) > 1:
+            notes.append(f"{self.topic}: joints hang from {len(roots)} separate root frames; their positions are "
+                         "not in one frame")
+        return notes
 
     def skeleton_frames(self) -> int:
         """Frames of the busiest user (0: the stream holds no skeleton joint)."""
@@ -452,13 +536,8 @@ class _SkeletonStream:
                 rest = f"; left out users seen beside them: {', '.join(map(str, others))}" if others else ""
                 notes.append(f"{self.topic}: several tracked users ({listing}); users {', '.join(map(str, sorted(taken)))} "
                              f"are never tracked together, read as one operator tracked again under a new id{rest}")
-        nested = [self.nested[u] for u in taken if u in self.nested]
-        if nested:  # no flat user to read instead: refuse rather than read relative translations
-            message, name, parent = min(nested)
-            raise RetargetError(
-                f"{self.where} message {message}: joint frame {_q(name)} hangs from joint frame {_q(parent)}; "
-                "only skeletons whose joints all hang from one sensor frame are read"
-            )
+        if any(u in self.nested for u in taken):  # no flat user to read instead: a transform tree, composed
+            raise _TreeNeeded()
         return np.asarray(sorted(taken), dtype=np.int64)
 
     def _numbers(self, values: list, what: str) -> np.ndarray:
@@ -486,6 +565,10 @@ class _SkeletonStream:
 
     def _message_of(self, transform: int) -> int:
         return int(np.searchsorted(np.asarray(self.message_starts), transform, side="right") - 1)
+
+
+class _TreeNeeded(Exception):
+    """The skeleton is a transform tree (joints under joints): the file is read again keeping its messages."""
 
 
 class _JointStream:
@@ -629,6 +712,7 @@ class _Scan:
     truncated: bool = False
     user: int | None = None  # --user: the tracked user who is the operator (None: logs.operator chooses)
     damage: Damage = field(default_factory=Damage)
+    tree: bool = False  # the second pass of a transform-tree skeleton: skeleton messages kept to compose
 
     def run(self, handle, size: int) -> None:
         try:
@@ -681,9 +765,10 @@ class _Scan:
             decode = self._decoder(channel, schema, "skeleton")
             if decode is not None:
                 parents = _PARENTS[_encoding(channel)](schema)
+                poses = (lambda: _POSES[_encoding(channel)](schema, name)) if self.tree else None
                 self.skeletons[channel.id] = _SkeletonStream(
                     self.path, channel.topic, name, _encoding(channel), decode, parents, self.settings.min_confidence,
-                    int(round(self.settings.frame_window_ms * 1e6)),
+                    int(round(self.settings.frame_window_ms * 1e6)), poses,
                 )
         elif name in schemas.JOINT_SCHEMAS or channel.topic in (self.settings.example_topic, INTENDED_TOPIC):
             decode = self._decoder(channel, schema, "joints")
@@ -761,6 +846,10 @@ class _Scan:
     def _skeleton(self) -> _SkeletonStream:
         frames = {id(s): s.skeleton_frames() for s in self.skeletons.values()}
         candidates = [s for s in self.skeletons.values() if frames[id(s)] > 0]
+        if not self.tree and any(s.nested for s in self.skeletons.values()) and not candidates:
+            raise _TreeNeeded()  # every joint hangs from another: a transform tree
+        if self.tree:  # static transforms are the tree's fixed links, not the skeleton stream
+            candidates = [s for s in candidates if not _is_static(s.topic)] or candidates
         if not candidates:
             raise self._no_skeleton()
         best = max(candidates, key=lambda s: frames[id(s)])
@@ -784,6 +873,9 @@ class _Scan:
         skeleton = self._skeleton()
         examples_stream = self._joint_stream(self.settings.example_topic, EXAMPLES_TOPIC, "example")
         example_times = np.asarray(examples_stream.times if examples_stream is not None else [], dtype=np.int64)
+        if self.tree:
+            static = [s for s in self.skeletons.values() if s is not skeleton and _is_static(s.topic)]
+            self.warnings += skeleton.compose_tree([p for s in static for p in s.decode_poses()], [s.topic for s in static])
         times, positions, notes = skeleton.build(example_times, int(round(self.settings.example_tolerance_ms * 1e6)), self.user)
         self.warnings += notes
         if times.size == 0:
@@ -888,6 +980,18 @@ def _encoding(channel: Channel) -> str:
         return channel.message_encoding
     return ros1.SCHEMA_ENCODING if channel.message_encoding == ros1.MESSAGE_ENCODING else "ros2msg"
 
+
+def _is_static(topic: str) -> bool:
+    """A topic of static transforms (``/tf_static``, latched: they hold at every time)."""
+    return topic.rstrip("/").endswith("tf_static")
+
+
+_POSES = {  # (schema, schema name) -> local-pose decoder, for transform trees
+    "json": lambda schema, name: decoders.json_poses(single=name == schemas.FRAME_TRANSFORM),
+    protobuf.ENCODING: lambda schema, name: protobuf.poses(schema),
+    "ros2msg": lambda schema, name: decoders.ros2_poses(schema),
+    ros1.SCHEMA_ENCODING: lambda schema, name: ros1.poses(name, schema.data.decode("utf-8", "replace")),
+}
 
 _PARENTS = {
     "json": lambda schema: decoders.json_parents,

@@ -116,3 +116,8 @@ def parents(msgtype: str, msgdef: str) -> Callable[[bytes], list]:
 
 def joints(msgtype: str, msgdef: str) -> decoders.JointDecoder:
     return decoders.object_joints(message_decoder(msgtype, msgdef))
+
+
+def poses(msgtype: str, msgdef: str) -> decoders.PoseDecoder:
+    """Local poses of a TFMessage (a transform tree: ``decoders.object_poses``), with rosbags."""
+    return decoders.object_poses(message_decoder(msgtype, msgdef))

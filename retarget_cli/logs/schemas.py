@@ -24,6 +24,8 @@ JOINT_SCHEMAS = {JOINT_STATES: "json", JOINT_STATE: "ros2msg"}
 # Schema names seen in the wild for the same layouts (ROS 1 style, without "/msg/").
 SCHEMA_ALIASES = {
     "tf2_msgs/TFMessage": TF_MESSAGE,
+    "tf/tfMessage": TF_MESSAGE,  # tf before ROS Hydro: the same definition (``geometry_msgs/TransformStamped[] transforms``)
+    "tf/msg/tfMessage": TF_MESSAGE,
     "sensor_msgs/JointState": JOINT_STATE,
     "foxglove_msgs/FrameTransforms": FOXGLOVE_ROS2_TRANSFORMS,
 }
