@@ -196,7 +196,7 @@ def _scan_folder(folder: Path, scan) -> None:
                 path = _zstd_file(path, Path(scratch))
             kind = storage or ("mcap" if path.suffix.lower() == ".mcap" else "sqlite3")
             if kind == "mcap":
-                _scan_mcap_file(path, scan, folder)
+                _scan_mcap_file(path, scan, ids)
             elif kind == "sqlite3":
                 _scan_db3(path, scan, ids, damage, decompress)
             else:
@@ -222,18 +222,45 @@ def _scan_folder(folder: Path, scan) -> None:
         damage.messages_lost[_NO_CHANNEL] = damage.messages_lost.get(_NO_CHANNEL, 0) + orphans - shortfall
 
 
-def _scan_mcap_file(path: Path, scan, folder: Path) -> None:
-    """One MCAP storage file through the MCAP pass, its damage added to the folder's."""
+def _scan_mcap_file(path: Path, scan, ids: dict[tuple[str, str], int]) -> None:
+    """One MCAP storage file through the MCAP record pass (``mcap_records``: its damage counted and added
+    to the folder's). Split files number their channels each their own way: channels are renumbered to
+    the folder's ids, by topic and schema name."""
+    from mcap.records import Message
+
+    from .mcap_records import Truncated, iter_records
     from .reader import _check_file
 
     size = _check_file(path)
-    damage, scan.damage = scan.damage, Damage()
+    damage = Damage()
+    local_schemas: dict[int, Schema] = {}
+    local_ids: dict[int, int] = {}
+    feed = scan.feed
     try:
         with open(path, "rb") as handle:
-            scan.run(handle, size)
+            for record in iter_records(path, handle, size, damage):
+                kind = type(record)
+                if kind is Message:
+                    channel_id = local_ids.get(record.channel_id)
+                    if channel_id is not None:  # else: a channel never defined, counted by ``Damage.finish``
+                        feed(channel_id, record.log_time, record.data)
+                elif kind is Schema:
+                    local_schemas[record.id] = record
+                elif kind is Channel and record.id not in local_ids:
+                    schema = local_schemas.get(record.schema_id)
+                    channel_id = ids.setdefault((record.topic, schema.name if schema else ""), len(ids) + 1)
+                    local_ids[record.id] = channel_id
+                    scan.add_channel(
+                        Channel(id=channel_id, schema_id=channel_id, topic=record.topic,
+                                message_encoding=record.message_encoding, metadata=record.metadata),
+                        None if schema is None else Schema(id=channel_id, name=schema.name, encoding=schema.encoding,
+                                                           data=schema.data))
+    except Truncated:
+        scan.truncated = True
+        scan.warnings.append(f"{path}: file is truncated (ends inside a record after {size} bytes, no footer); "
+                             "read every complete chunk before the cut")
     finally:
-        damage.merge(scan.damage, path.name)
-        scan.damage = damage
+        scan.damage.merge(damage, path.name, local_ids)
 
 
 def _zstd_message(data: bytes) -> bytes:

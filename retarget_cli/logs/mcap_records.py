@@ -108,8 +108,9 @@ class Damage:
             self.messages_lost[key] = self.messages_lost.get(key, 0) + count
             self.note(-1, text)
 
-    def merge(self, other: Damage, where: str) -> None:
-        """Add ``other``'s damage (one file of a recording split in several, ``where``) to this."""
+    def merge(self, other: Damage, where: str, keys: dict[int, int] | None = None) -> None:
+        """Add ``other``'s damage (one file of a recording split in several, ``where``) to this; ``keys``
+        renumbers its channel ids (a channel it does not map: -1, messages on no known channel)."""
         self.chunks += other.chunks
         self.regions += other.regions
         self.missing += other.missing
@@ -117,6 +118,7 @@ class Damage:
         self.data_crc_mismatch |= other.data_crc_mismatch
         self.counted |= other.counted or other.statistics is not None
         for key, count in other.messages_lost.items():
+            key = key if keys is None else keys.get(key, -1)
             self.messages_lost[key] = self.messages_lost.get(key, 0) + count
         for text in other.details:
             self.note(-1, f"{where}: {text}")
