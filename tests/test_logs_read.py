@@ -387,3 +387,31 @@ def test_incomplete_frames_follow_the_corrected_labels(tmp_path):
         report = summarize(read_log(path, config), config)
         counts.append((report["incomplete_frames"], report["arm_angles"]["labels_swapped"]))
     assert counts == [(7, False), (7, True)]
+
+
+def test_more_messages_than_the_statistics_state_is_damage_like_fewer(tmp_path):
+    """Counts disagreeing with the file's own Statistics are damage either way (as a bag's index and a
+    rosbag2 folder's metadata.yaml): fewer is messages lost, more a disagreement; ``--strict`` refuses both."""
+    import struct
+
+    frames = [(T0 + k * PERIOD, {"transforms": [tf("torso", 0.0, 0.0, 2.0)]}) for k in range(6)]
+    path = tmp_path / "stats.mcap"
+    write_json_log(path, [("/skeleton", schemas.FRAME_TRANSFORMS, frames)])
+    data = bytearray(path.read_bytes())
+    with open(path, "rb") as handle:
+        stats = make_reader(handle).get_summary().statistics
+    assert stats.channel_message_counts == {1: 6}
+    # the Statistics record: opcode 0x0b, its length, then message_count (6) ...; the per-channel map ends it
+    at = next(i for i in range(len(data) - 17) if data[i] == 0x0B and struct.unpack_from("<Q", data, i + 9)[0] == 6
+              and struct.unpack_from("<H", data, i + 17)[0] == 1)
+    length = struct.unpack_from("<Q", data, at + 1)[0]
+    count_at = at + 9 + length - 8  # the last pair's uint64 count
+    assert struct.unpack_from("<Q", data, count_at)[0] == 6
+    for stated, lost in ((4, 0), (9, 3)):
+        struct.pack_into("<Q", data, count_at, stated)
+        path.write_bytes(bytes(data))
+        session = read_session(path)
+        assert session.frame_count == 6 and session.damage is not None
+        assert session.damage.messages_lost == lost
+        if stated < 6:
+            assert session.damage.details == ("2 more message(s) on channel 1 than the file's statistics state (4)",)

@@ -454,3 +454,38 @@ def test_long_frame_and_topic_names_are_quoted_clipped(tmp_path, monkeypatch, ca
     code, out, err = run_cli(monkeypatch, capsys, "inspect", path)
     assert code == 2 and err.count("\n") == 1 and "no skeleton stream found" in err
     assert len(err) < 2_000 and "(100001 characters)" in err
+
+
+@pytest.mark.parametrize("kind", ["bag", "rosbag2"])
+def test_long_frame_names_in_a_bag_are_quoted_clipped(tmp_path, monkeypatch, capsys, kind):
+    """The issue's 420,527-character line: a bag whose frames have 100,000-character names."""
+    long = "y" * 100_000
+    path = tmp_path / ("long.bag" if kind == "bag" else "long")
+    write_bag(path, [(T0 + k * PERIOD, [("camera", f"{long}{j}", (1.0, 0.0, 0.0)) for j in range(4)]) for k in range(3)],
+              [], kind)
+    code, out, err = run_cli(monkeypatch, capsys, "inspect", path, "--config", "herb")
+    assert code == 2 and err.count("\n") == 1 and "holds no skeleton joint" in err
+    assert len(err) < 2_000 and "(100001 characters)" in err
+
+
+def test_tree_readings_whose_chain_reaches_no_root_are_not_resolved():
+    """``tftree.compose`` by hand: a cycle, a parent not yet published, a zero quaternion on the way."""
+    from retarget_cli.logs.tftree import compose
+
+    identity = [0.0, 0.0, 0.0, 1.0]
+    quarter = Rotation.from_euler("z", 90, degrees=True).as_quat().tolist()
+    #            child parent  local (translation, quaternion)     message horizon
+    readings = [(1, 0, [1.0, 0.0, 0.0, *quarter], 0, 0),  # 1 under root 0, turned 90 deg about z
+                (2, 1, [1.0, 0.0, 0.0, *identity], 0, 0),  # 2 under 1: (1, 0, 0) + Rz90 (1, 0, 0) = (1, 1, 0)
+                (3, 4, [0.0, 0.0, 1.0, *identity], 0, 0),  # 3 under 4, which comes only in message 1
+                (4, 0, [0.0, 0.0, 1.0, *identity], 1, 1),
+                (5, 6, [0.0, 0.0, 1.0, *identity], 1, 1),  # 5 and 6 hang from each other
+                (6, 5, [0.0, 0.0, 1.0, *identity], 1, 1),
+                (7, 0, [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0], 1, 1),  # a zero quaternion
+                (8, 7, [0.0, 0.0, 1.0, *identity], 1, 1)]  # below it
+    child, parent, local, message, horizon = (np.array(column) for column in zip(*readings))
+    tree = compose(child, parent, np.array(local), message, horizon)
+    np.testing.assert_array_equal(tree.resolved, [True, True, False, True, False, False, False, False])
+    np.testing.assert_allclose(tree.positions[1], [1.0, 1.0, 0.0], atol=1e-12)
+    np.testing.assert_array_equal(tree.root[:2], [0, 0])
+    assert np.isnan(tree.positions[~tree.resolved]).all()

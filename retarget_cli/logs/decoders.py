@@ -26,6 +26,7 @@ import orjson
 from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory
 
+from ..errors import clipped
 from . import cdr, schemas
 
 SkeletonDecoder = Callable[[bytes], tuple[list, list, list | None]]
@@ -45,7 +46,7 @@ def guarded(decoder: Callable[[bytes], Any], what: str) -> Callable[[bytes], Any
         try:
             return decoder(data)
         except Exception as exc:
-            raise DecodeError(f"{what} decoding failed ({type(exc).__name__}: {exc})") from None
+            raise DecodeError(f"{what} decoding failed ({type(exc).__name__}: {clipped(str(exc))})") from None
 
     return decode
 

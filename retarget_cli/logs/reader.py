@@ -690,8 +690,8 @@ def _short(value: object) -> str:
 
 def _reason(exc: Exception) -> str:
     if isinstance(exc, KeyError):
-        return f"missing field {exc.args[0]!r}"
-    return str(exc) or type(exc).__name__
+        return f"missing field {_q(exc.args[0])}"
+    return clipped(str(exc), 400) or type(exc).__name__
 
 
 # ----------------------------------------------------------------------------- the pass

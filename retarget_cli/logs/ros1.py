@@ -48,7 +48,7 @@ def message_decoder(msgtype: str, msgdef: str) -> Callable[[bytes], Any]:
         try:
             return deserialize(data, name)
         except Exception as exc:  # struct.error, IndexError, UnicodeDecodeError, ...
-            raise DecodeError(f"ROS 1 decoding failed ({type(exc).__name__}: {exc})") from None
+            raise DecodeError(f"ROS 1 decoding failed ({type(exc).__name__}: {clipped(str(exc))})") from None
 
     return decode
 
