@@ -18,6 +18,7 @@ import tempfile
 from pathlib import Path
 
 from ..errors import RetargetError
+from ..logs.formats import session_folder
 from ..fileio import output_folder
 
 
@@ -27,7 +28,7 @@ def check_input(path: Path, what: str, option: str = "") -> None:
     where = f"{option} {path}" if option else str(path)
     if not path.exists():
         raise RetargetError(f"{where}: no such {what}")
-    if path.is_dir() and not (what == "session log" and (path / "metadata.yaml").is_file()):  # rosbag2 folders are sessions
+    if path.is_dir() and not (what == "session log" and session_folder(path)):  # the reader reads or explains these
         raise RetargetError(f"{where}: is a folder, not a {what}")
 
 

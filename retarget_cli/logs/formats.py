@@ -75,3 +75,21 @@ def not_a_session(path: Path, head: bytes, size: int) -> str | None:
         return (f"is {what}, not a session; a robot description goes in a robot config's `urdf:` "
                 "(see configs/herb.yaml), the session is a .mcap, .bag, .db3 or .bvh recording")
     return None
+
+
+#: File suffixes of session files (lower case); ``retarget sweep`` searches folders for these.
+SESSION_SUFFIXES: tuple[str, ...] = (".mcap", ".bag", ".db3", ".bvh")
+
+
+def session_files_in(folder: Path) -> list[Path]:
+    """Session files directly inside ``folder`` (by suffix), sorted."""
+    return sorted(p for p in Path(folder).iterdir() if p.suffix.lower() in SESSION_SUFFIXES and p.is_file())
+
+
+def session_folder(folder: Path) -> bool:
+    """Whether a folder is for the session reader: a rosbag2 recording (``metadata.yaml``), or a folder
+    holding session files (the reader reads the one, or names the several)."""
+    try:
+        return (Path(folder) / "metadata.yaml").is_file() or bool(session_files_in(folder))
+    except OSError:
+        return False

@@ -108,7 +108,7 @@ class LogContents:
 
 #: File suffixes ``read_session`` reads (lower case): MCAP, ROS 1 bags, rosbag2 SQLite files, BVH clips.
 #: ``retarget sweep`` searches folders for these.
-SESSION_SUFFIXES: tuple[str, ...] = (".mcap", ".bag", ".db3", ".bvh")
+SESSION_SUFFIXES: tuple[str, ...] = formats.SESSION_SUFFIXES
 
 
 def read_session(path: str | os.PathLike[str], config: RobotConfig | None = None,
@@ -175,7 +175,7 @@ def _recording_in_folder(folder: Path) -> tuple[Path, str, str]:
     was lost, or a folder holding one log), its kind and a note; else a one-line error."""
     if not folder.exists():
         raise RetargetError(f"{folder}: no such file")
-    found = sorted(p for p in folder.iterdir() if p.suffix.lower() in SESSION_SUFFIXES and p.is_file())
+    found = formats.session_files_in(folder)
     if len(found) != 1:
         held = ", ".join(clipped(p.name, 80) for p in found[:5]) or "no .mcap, .bag, .db3 or .bvh file"
         raise RetargetError(f"{folder}: a folder without metadata.yaml is not a rosbag2 recording (it holds {held}); "
