@@ -234,7 +234,7 @@ def test_a_folder_without_metadata_reads_its_one_database_with_a_note(tmp_path, 
     assert session.frame_count == 20
     assert f"{folder}: no metadata.yaml; read {db.name}, the one recording inside, alone" in session.warnings[0]
     code, out, err = run_cli(monkeypatch, capsys, "audit", folder, "--config", "herb")  # every command reads it
-    assert "is a folder" not in out + err and "no metadata.yaml; read" in out + err
+    assert code == 0 and "is a folder" not in out + err and "Example audit" in out
     shutil.copy(db, folder / "second.db3")
     code, out, err = run_cli(monkeypatch, capsys, "inspect", folder, "--config", "herb")
     assert (code, out) == (2, "")
