@@ -491,3 +491,27 @@ def test_tree_readings_whose_chain_reaches_no_root_are_not_resolved():
     np.testing.assert_allclose(tree.positions[1], [1.0, 1.0, 0.0], atol=1e-12)
     np.testing.assert_array_equal(tree.root[:2], [0, 0])
     assert np.isnan(tree.positions[~tree.resolved]).all()
+
+
+@pytest.mark.parametrize("mode", ["file", "message"])
+def test_zstd_compressed_folders_read_like_the_plain_one(tmp_path, mode):
+    """rosbag2's compression, per file (``x.db3.zstd``) or per message, made here with zstandard."""
+    import zstandard
+
+    folder, _ = skeleton_folder(tmp_path)
+    reference = read_session(folder, HERB)
+    db = next(folder.glob("*.db3"))
+    if mode == "file":
+        (folder / f"{db.name}.zstd").write_bytes(zstandard.ZstdCompressor().compress(db.read_bytes()))
+        db.unlink()
+        edit_metadata(folder, lambda info: info.update(relative_file_paths=[f"{db.name}.zstd"], compression_format="zstd",
+                                                       compression_mode="FILE"))
+    else:
+        compress = zstandard.ZstdCompressor().compress
+        with sqlite3.connect(db) as con:
+            rows = con.execute("SELECT id, data FROM messages").fetchall()
+            con.executemany("UPDATE messages SET data = ? WHERE id = ?", [(compress(data), i) for i, data in rows])
+        edit_metadata(folder, lambda info: info.update(compression_format="zstd", compression_mode="MESSAGE"))
+    session = read_session(folder, HERB)
+    assert session.damage is None
+    np.testing.assert_array_equal(session.positions, reference.positions)
