@@ -19,7 +19,7 @@ import pytest
 import yaml
 from scipy.spatial.transform import Rotation
 from test_logs_bags import typestore, write_bag
-from test_logs_realistic import HERB, J, PERIOD, T0, openni_stream, skeleton_of, truth, wrapped
+from test_logs_realistic import HERB, PERIOD, T0, openni_stream, skeleton_of, truth, wrapped
 
 from cli_run import run_cli
 from retarget_cli.errors import RetargetError
@@ -377,7 +377,7 @@ def write_foxglove_tree(path: Path, frames: list[dict], per_joint: bool) -> np.n
 def test_a_skeleton_published_as_a_tf_tree_is_composed_to_the_sensor_frame(tmp_path, per_joint):
     frames = 30
     values = truth(frames)
-    # the skeleton in the root (camera) frame: the body's positions moved by the static mount
+    # the body in the root (camera) frame; the published tree hangs it from the static mount, joint by joint
     body = skeleton_of(values)
     frames_local = tree_locals(body, seed=11)
     path = tmp_path / "tree.mcap"
@@ -400,15 +400,15 @@ def test_a_tree_without_its_static_transform_leaves_no_joint_misplaced(tmp_path)
     path = tmp_path / "tree.mcap"
     write_foxglove_tree(path, frames_local, per_joint=False)
     _, _, origin_t, origin_r = STATIC
-    from mcap.reader import make_reader  # drop the static channel: copy every other message
-
+    from mcap.reader import make_reader
     from mcap.writer import Writer
+
     with open(path, "rb") as source, open(tmp_path / "no_static.mcap", "wb") as out:
         reader = make_reader(source)
         writer = Writer(out)
         writer.start()
         ids = {}
-        for schema, channel, message in reader.iter_messages():
+        for schema, channel, message in reader.iter_messages():  # every message but the static channel's
             if channel.topic == "/tf_static":
                 continue
             if channel.id not in ids:

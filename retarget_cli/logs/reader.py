@@ -41,7 +41,11 @@ Streams:
   warning that names each user's evidence. A
   joint-like frame name hanging from another joint-like frame (a nested skeleton's relative
   translations, or a humanoid robot's links: NAO's ``Head`` under ``Neck``) is not a joint; its
-  user is passed over while another exists and refused (one-line error) otherwise.
+  user is passed over while another exists; otherwise the skeleton is a transform tree (tf or Foxglove
+  users publishing ``torso -> neck -> head``): the file is read a second time keeping the skeleton's
+  messages, and each transform is composed along its parent chain to the tree's root, the sensor frame,
+  with static transforms (topics ending ``tf_static``, latched) (``logs.tftree``); the names are then
+  matched on the composed positions. Flat skeletons are read in one pass, as before.
 - examples: ``config.session.example_topic``, else ``/retarget/examples``, else a joint-state
   topic whose name contains "example". Each labels the skeleton frame with the same log time,
   else the nearest within ``config.session.example_tolerance_ms``; an example with no frame that
@@ -55,7 +59,8 @@ Streams:
 Gaps: a joint missing from a frame, or reported with confidence below
 ``config.session.min_confidence``, is NaN in that frame. User-caused problems (empty file, not
 MCAP, corrupt records, no skeleton topic, a message not matching its schema, non-finite
-skeleton or intended positions, log times going backwards) raise a one-line ``RetargetError``.
+skeleton or intended positions, log times going backwards, a log time of 2^63 ns or later on a stream
+read: times are int64 ns) raise a one-line ``RetargetError``; names quoted from the file are clipped.
 A median frame rate outside 1 Hz..1 kHz is a warning naming the likely unit mistake
 (``session.rate_warnings``).
 """
@@ -223,7 +228,7 @@ class _SkeletonStream:
     split by another user's messages, nor by robot links that happen to carry joint-like names.
     A frame name is classified once, when first seen: a joint frame hanging from another joint
     frame is nested (relative translations) and is not read as a joint; a user with nested frames
-    is read only if no other user is available, and then refused (see ``_choose_users``).
+    is read only if no other user is available, and then as a transform tree (``compose_tree``, the second pass).
     """
 
     def __init__(
@@ -491,7 +496,7 @@ class _SkeletonStream:
         - Joint readings, not frames, measure how long a user was tracked (a robot link with a
           joint-like name, published at 100 Hz, has many one-joint frames). Users with nested joint
           frames are a robot's links or a hierarchical skeleton: passed over while another user
-          exists, refused otherwise.
+          exists, read as a transform tree otherwise (``_TreeNeeded``: the reader's second pass).
         - openni_tracker gives a person it lost and found again a new id (``torso_1``, later
           ``torso_2``): users whose time spans do not overlap any taken user's are one operator's
           consecutive tracks and are read as one; a user tracked at the same time is another person
