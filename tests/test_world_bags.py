@@ -193,6 +193,55 @@ def chunk_info_counts(data: bytes) -> list[int]:
     return pairs
 
 
+def chunk_infos(data: bytes) -> list[tuple[int, dict[int, int]]]:
+    """(chunk position, {connection id: count}) of each chunk info record of a ROS 1 bag."""
+    found = []
+    header_length = struct.unpack_from("<I", data, 13)[0]
+    header = data[17:17 + header_length]
+    pos = struct.unpack_from("<Q", header, header.index(b"index_pos=") + 10)[0]
+    while pos < len(data):
+        length = struct.unpack_from("<I", data, pos)[0]
+        fields = data[pos + 4:pos + 4 + length]
+        body = pos + 4 + length
+        body_length = struct.unpack_from("<I", data, body)[0]
+        if fields[fields.index(b"op=") + 3] == 6:
+            chunk_pos = struct.unpack_from("<Q", fields, fields.index(b"chunk_pos=") + 10)[0]
+            pairs = struct.unpack_from(f"<{body_length // 4}I", data, body + 4)
+            found.append((chunk_pos, dict(zip(pairs[::2], pairs[1::2]))))
+        pos = body + 4 + body_length
+    return found
+
+
+def test_a_ros1_bag_chunk_that_cannot_be_decompressed_is_damage_and_the_rest_is_read(tmp_path, monkeypatch):
+    """Like a damaged MCAP chunk: counted, its messages lost as the bag's index lists them, the others read."""
+    import test_logs_bags
+    from rosbags.rosbag1 import Writer
+
+    class SmallChunks(Writer):
+        def __init__(self, path):
+            super().__init__(path)
+            self.chunk_threshold = 4_000
+            self.set_compression(Writer.CompressionFormat.BZ2)
+
+    monkeypatch.setattr(test_logs_bags, "Writer1", SmallChunks)
+    path, count, tf_id = ros1_bag(tmp_path)
+    data = bytearray(path.read_bytes())
+    infos = chunk_infos(bytes(data))
+    assert len(infos) > 4
+    chunk_pos, counts = infos[2]
+    header_length = struct.unpack_from("<I", data, chunk_pos)[0]
+    body = chunk_pos + 4 + header_length
+    body_length = struct.unpack_from("<I", data, body)[0]
+    middle = body + 4 + body_length // 2
+    data[middle:middle + 16] = bytes(16)
+    path.write_bytes(bytes(data))
+    contents = read_log(path, HERB)
+    damage = contents.session.damage
+    assert damage is not None and damage.chunks == 1 and damage.messages_lost == sum(counts.values())
+    assert damage.details[0].startswith(f"byte {chunk_pos}: a chunk cannot be read")
+    assert {t.topic: t.messages for t in contents.topics}["/tf"] == count - counts.get(tf_id, 0)
+
+
 def ros1_bag(tmp_path: Path) -> tuple[Path, int, int]:
     messages, _ = openni_stream(skeleton_of(truth(12)), seed=8)
     path = tmp_path / "openni.bag"

@@ -22,8 +22,10 @@ treat every container alike):
   its messages the same way;
 - a ``.db3`` (alone or in a folder): messages whose ``topic_id`` names no row of ``topics`` (which a
   join drops in silence) are counted lost;
-- a ROS 1 bag: the messages its index (chunk info records) lists per connection are compared with those
-  read; index entries of a connection the bag does not define are counted lost.
+- a ROS 1 bag: a chunk that cannot be decompressed or whose records are not what its index says is
+  damaged (counted; the other chunks are read); the messages its index (chunk info records) lists per
+  connection are compared with those read; index entries of a connection the bag does not define are
+  counted lost.
 """
 
 from __future__ import annotations
@@ -81,8 +83,8 @@ def _scan_ros1(path: Path, scan) -> None:
                                        ros1.MESSAGE_ENCODING, ros1.SCHEMA_ENCODING))
             topics[connection.id] = connection.topic
         feed = scan.feed
-        for connection, timestamp, data in reader.messages():
-            feed(connection.id, timestamp, data)
+        for connection_id, timestamp, data in _ros1_messages(reader, scan.damage):
+            feed(connection_id, timestamp, data)
         indexed: dict[int, int] = {}
         for info in reader.chunk_infos:
             for connection_id, count in info.connection_counts.items():
@@ -101,6 +103,52 @@ def _scan_ros1(path: Path, scan) -> None:
                                                     f"{connection_id}, which the bag does not define")
             continue
         _compare(damage, connection_id, topics[connection_id], count, scan.counts.get(connection_id, 0), "the bag's index")
+
+
+def _ros1_messages(reader, damage: Damage):
+    """``(connection id, log time, data)`` of a ROS 1 bag in time order, as rosbags' ``Reader.messages``
+    reads them (its index entries merged by time, each record read at its chunk offset), except that a
+    chunk that cannot be decompressed, or a record that is not the message its index entry names, is
+    damage (counted, the rest read) rather than the end of the reading. Messages lost that way are then
+    counted against the bag's index (``_compare``)."""
+    import heapq
+    import os
+    from io import BytesIO
+
+    from rosbags.rosbag1.reader import Header, RecordType, read_bytes, read_uint32
+
+    known = {c.id for c in reader.connections}
+    bad: set[int] = set()  # chunks found damaged
+    current: tuple[int, BytesIO | None] = (-1, None)
+    for entry in heapq.merge(*(reader.indexes[c.id] for c in reader.connections)):
+        if entry.chunk_pos in bad:
+            continue
+        try:
+            if current[0] != entry.chunk_pos:
+                chunk = reader.chunks[entry.chunk_pos]
+                reader.bio.seek(chunk.datapos)
+                current = (entry.chunk_pos, BytesIO(chunk.decompressor(read_bytes(reader.bio, chunk.datasize))))
+            data = current[1]
+            data.seek(entry.offset)
+            while True:
+                header = Header.read(data)
+                op = header.get_uint8("op")
+                if op != RecordType.CONNECTION:
+                    break
+                data.seek(read_uint32(data), os.SEEK_CUR)
+            if op != RecordType.MSGDATA or header.get_time("time") != entry.time:
+                raise ValueError("the record at its index entry is not that message")
+            message = read_bytes(data, read_uint32(data))
+            connection_id = header.get_uint32("conn")
+            if connection_id not in known:
+                raise ValueError(f"a message names connection {connection_id}, which the bag does not define")
+        except Exception as exc:  # decompression errors, ReaderError, struct errors in a damaged chunk
+            bad.add(entry.chunk_pos)
+            damage.chunks += 1
+            damage.note(entry.chunk_pos, f"a chunk cannot be read ({type(exc).__name__}: {clipped(str(exc), 120)})")
+            current = (-1, None)
+            continue
+        yield connection_id, entry.time, message
 
 
 def _compare(damage: Damage, key: int, topic: str, stated: int, read: int, source: str) -> int:
