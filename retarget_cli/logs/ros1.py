@@ -48,7 +48,7 @@ def message_decoder(msgtype: str, msgdef: str) -> Callable[[bytes], Any]:
         try:
             return deserialize(data, name)
         except Exception as exc:  # struct.error, IndexError, UnicodeDecodeError, ...
-            raise DecodeError(f"ROS 1 decoding failed ({type(exc).__name__}: {exc})") from None
+            raise DecodeError(f"ROS 1 decoding failed ({type(exc).__name__}: {clipped(str(exc))})") from None
 
     return decode
 
@@ -116,3 +116,8 @@ def parents(msgtype: str, msgdef: str) -> Callable[[bytes], list]:
 
 def joints(msgtype: str, msgdef: str) -> decoders.JointDecoder:
     return decoders.object_joints(message_decoder(msgtype, msgdef))
+
+
+def poses(msgtype: str, msgdef: str) -> decoders.PoseDecoder:
+    """Local poses of a TFMessage (a transform tree: ``decoders.object_poses``), with rosbags."""
+    return decoders.object_poses(message_decoder(msgtype, msgdef))
