@@ -166,8 +166,12 @@ class LogDamage:
     details: tuple[str, ...] = ()
 
     def describe(self) -> str:
-        """``damaged: N chunks, M frames lost`` (the line inspect prints and every command warns)."""
+        """``damaged: N chunks, M frames lost`` (the line inspect prints and every command warns); damage
+        outside chunks (a bag's counts disagreeing with its index or metadata) has no chunk count:
+        ``damaged: K messages, M frames lost``."""
         frames = "an unknown number of frames" if self.frames_lost is None else f"{self.frames_lost} frames"
+        if self.chunks == 0 and self.messages_lost is not None:
+            return f"damaged: {self.messages_lost} messages, {frames} lost"
         return f"damaged: {self.chunks} chunks, {frames} lost"
 
 

@@ -139,7 +139,7 @@ def test_metadata_listing_more_messages_than_the_database_holds_is_damage(tmp_pa
     code, out, err = run_cli(monkeypatch, capsys, "inspect", folder, "--config", "herb", "--json")
     assert code == 0 and json.loads(out)["damage"]["messages_lost"] == 4
     assert [line for line in err.splitlines() if line.startswith("warning:") and "damaged:" in line] == [
-        f"warning: {folder}: damaged: 0 chunks, {session.damage.frames_lost} frames lost "
+        f"warning: {folder}: damaged: 4 messages, {session.damage.frames_lost} frames lost "
         f"(4 of the {count + 4} messages metadata.yaml lists on topic /tf were not found)"]
     code, out, err = run_cli(monkeypatch, capsys, "inspect", folder, "--config", "herb", "--strict")
     assert code == 2 and err.startswith(f"error: {folder}: damaged:") and len(err.strip().splitlines()) == 1
