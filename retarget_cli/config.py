@@ -78,6 +78,9 @@ class SessionDefaults:
     example_tolerance_ms: float = 20.0  # nearest skeleton frame accepted for an example
     min_confidence: float = 0.5
     frame_window_ms: float = 10.0  # skeleton messages this close to a frame's first one join it (0: equal log times)
+    #: A joint map (``logs/joint_map.py``): a YAML file beside the config, or the mapping inline; kept as
+    #: ``(tracker joint, clip joint or None)`` pairs. ``--joint-map`` replaces it.
+    joint_map: tuple[tuple[str, str | None], ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -373,7 +376,7 @@ def _validate(raw: dict[str, Any], path: Path) -> RobotConfig:
         default_prior=default_prior,
         kernel=_validate_kernel(raw.get("kernel", {}) or {}, where),
         max_joint_speed=max_speed,
-        session=_validate_session(raw.get("session", {}) or {}, where),
+        session=_validate_session(raw.get("session", {}) or {}, where, Path(raw["_dir"])),
     )
 
 
@@ -515,7 +518,7 @@ def _validate_kernel(kernel: Any, where: str) -> KernelDefaults:
     return KernelDefaults(**values)
 
 
-def _validate_session(session: Any, where: str) -> SessionDefaults:
+def _validate_session(session: Any, where: str, folder: Path = Path(".")) -> SessionDefaults:
     allowed = set(SessionDefaults.__dataclass_fields__)
     _reject_unknown(session, allowed, where, "session.")
     values = {**SessionDefaults().__dict__, **session}
@@ -525,4 +528,18 @@ def _validate_session(session: Any, where: str) -> SessionDefaults:
     values["example_tolerance_ms"] = _positive(values["example_tolerance_ms"], where, "session.example_tolerance_ms")
     values["min_confidence"] = _positive(values["min_confidence"], where, "session.min_confidence", allow_zero=True)
     values["frame_window_ms"] = _positive(values["frame_window_ms"], where, "session.frame_window_ms", allow_zero=True)
+    values["joint_map"] = _joint_map(values["joint_map"], where, folder)
     return SessionDefaults(**values)
+
+
+def _joint_map(value: Any, where: str, folder: Path) -> tuple[tuple[str, str | None], ...] | None:
+    """``session.joint_map``: a file (relative to the config's folder) or an inline mapping."""
+    from .logs.joint_map import parse_joint_map, read_joint_map
+
+    if value is None:
+        return None
+    if isinstance(value, str):
+        mapping = read_joint_map(folder / value)
+    else:
+        mapping = parse_joint_map(value, f"{where}: session.joint_map")
+    return tuple(mapping.items())

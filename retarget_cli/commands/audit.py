@@ -16,7 +16,7 @@ from ..audit import AuditReport, AuditThresholds, audit_training, report_rows
 from ..console import console, emit_json, print_table
 from ..errors import RetargetError
 from .paths import bundled_sample_fallback
-from .common import BVH_SCALE, USER, examples_option, examples_provenance, load_inputs, read_options, strict_option
+from .common import BVH_SCALE, JOINT_MAP, USER, examples_option, examples_provenance, load_inputs, read_options, strict_option
 
 _T = AuditThresholds()
 #: Shown after the options by ``retarget audit --help`` (defaults from ``AuditThresholds``).
@@ -89,13 +89,14 @@ def run(
     json_out: bool = typer.Option(
         False, "--json", help="Print the report as JSON on stdout (the table goes to stderr)."),
     bvh_scale: Optional[str] = BVH_SCALE,
+    joint_map: Optional[str] = JOINT_MAP,
     user: Optional[int] = USER,
     strict: bool = strict_option(),
 ) -> None:
     """Check each example as it would be taken and print the flags with reasons and numbers."""
     from ..retargeter import TrainingSettings
 
-    inputs = load_inputs(session, config, prior, drop, examples_file, options=read_options(bvh_scale, user), strict=strict)
+    inputs = load_inputs(session, config, prior, drop, examples_file, options=read_options(bvh_scale, user, joint_map), strict=strict)
     if not len(inputs.examples) and inputs.session.examples.skipped:  # every example skipped: say why
         from .common import no_examples_error
 

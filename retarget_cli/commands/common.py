@@ -40,11 +40,29 @@ USER = typer.Option(
     "Default: the user present at the examples, facing the sensor and nearest the centre, else tracked longest.")
 
 
-def read_options(bvh_scale: str | None = None, user: int | None = None) -> Any:
-    """The reader options of the shared SESSION options (``logs.formats.ReadOptions``)."""
+#: ``--joint-map FILE.yaml``, declared once for every command that takes SESSION (commands take
+#: ``joint_map: Optional[str] = JOINT_MAP`` and pass ``read_options(bvh_scale, user, joint_map)``).
+JOINT_MAP = typer.Option(
+    None, "--joint-map", metavar="FILE.yaml", show_default=False,
+    help="BVH sessions: which clip joint plays each tracker joint ('joints: {neck: Neck1, left_shoulder: LeftArm, ...}'), "
+    "overriding the structural finder joint by joint; replaces the config's session.joint_map. "
+    "`retarget inspect CLIP --joint-map -` prints one to edit.")
+
+
+def read_options(bvh_scale: str | None = None, user: int | None = None, joint_map: str | None = None) -> Any:
+    """The reader options of the shared SESSION options (``logs.formats.ReadOptions``); ``joint_map``
+    is read here (``logs.joint_map``), so a bad map is refused before the session is read."""
     from ..logs.formats import ReadOptions
 
-    return ReadOptions(bvh_scale=bvh_scale, user=user)
+    mapping = None
+    if joint_map is not None:
+        from ..logs.joint_map import PRINT, read_joint_map
+
+        if joint_map == PRINT:
+            raise RetargetError("--joint-map -: only `retarget inspect CLIP --joint-map -` prints a map; "
+                                "give the other commands a file")
+        mapping = tuple(read_joint_map(joint_map).items())
+    return ReadOptions(bvh_scale=bvh_scale, user=user, joint_map=mapping)
 
 
 def parse_drop(text: str | None) -> tuple[int, ...]:

@@ -22,7 +22,7 @@ from ..compare import METHOD_DEFINITIONS, METRIC_DEFINITIONS
 from ..config import bundled_data_dir
 from ..errors import RetargetError
 from .paths import bundled_sample_fallback
-from .common import (BVH_SCALE, USER, examples_option, examples_provenance, package_path_option, read_options,
+from .common import (BVH_SCALE, JOINT_MAP, USER, examples_option, examples_provenance, package_path_option, read_options,
                      strict_option)
 
 # Installed, sample_logs/ ships inside the package (config.bundled_data_dir); in a checkout it is the repository's.
@@ -84,6 +84,7 @@ def run(
         "75th percentile of the visited frames' distances to their nearest example.", show_default=False),
     package_path: Optional[List[Path]] = package_path_option(),
     bvh_scale: Optional[str] = BVH_SCALE,
+    joint_map: Optional[str] = JOINT_MAP,
     user: Optional[int] = USER,
     strict: bool = strict_option(),
 ) -> None:
@@ -105,7 +106,7 @@ def run(
     width_list = _numbers(widths, "--widths")
     curvature_list = _numbers(curvature, "--curvature")
     try:
-        inputs = load_inputs(path, config, prior, drop, examples_file, options=read_options(bvh_scale, user), strict=strict)
+        inputs = load_inputs(path, config, prior, drop, examples_file, options=read_options(bvh_scale, user, joint_map), strict=strict)
     except RetargetError as exc:
         if config_option is None and trained_with is not None and _names_config_joints(str(exc), config):
             # The config came from the model: say so, or a joint-name mismatch reads as a mystery.

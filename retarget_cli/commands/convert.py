@@ -21,7 +21,7 @@ import typer
 from .. import __version__
 from ..console import console, emit_json, print_table
 from ..errors import RetargetError
-from .common import BVH_SCALE, examples_option, examples_provenance, read_options, read_with_config
+from .common import BVH_SCALE, JOINT_MAP, examples_option, examples_provenance, read_options, read_with_config
 
 
 def run(
@@ -35,6 +35,7 @@ def run(
     examples_file: Optional[Path] = examples_option(),
     json_out: bool = typer.Option(False, "--json", help="Print the summary as JSON on stdout."),
     bvh_scale: Optional[str] = BVH_SCALE,
+    joint_map: Optional[str] = JOINT_MAP,
 ) -> None:
     """Write IN as a native session MCAP that every command reads; lossless for what IN holds."""
     from ..fileio import sha256_of_file
@@ -46,7 +47,7 @@ def run(
     check_output(out, "--out", "session.mcap")
     if out.exists() and source.exists() and out.resolve() == source.resolve():
         raise RetargetError(f"--out {out}: is the input; write the conversion to another file")
-    session, robot = read_with_config(source, config, read_session, examples_file, options=read_options(bvh_scale))
+    session, robot = read_with_config(source, config, read_session, examples_file, options=read_options(bvh_scale, joint_map=joint_map))
     stream = session.skeleton_stream
     metadata = {
         **session.metadata,

@@ -1,5 +1,9 @@
 """`retarget inspect SESSION.mcap [--config NAME] [--json] [--examples FILE.yaml]`: summarise a session log.
 
+``--joint-map -`` (a BVH clip) prints only the clip's joint map file to stdout (``logs/joint_map.py``:
+the tracker joints the structural finder found, the config's ``session.joint_map`` applied), ready to
+edit and pass back as ``--joint-map FILE.yaml``; ``--joint-map FILE.yaml`` reads the clip with it.
+
 Parses options and delegates to ``logs.reader.read_log`` and ``logs.summary.summarize``; prints
 tables (or JSON on stdout with ``--json``). With ``--examples FILE.yaml`` the side file's examples
 are merged after the log's as train and replay merge them (``common.add_examples``: same numbers,
@@ -25,7 +29,7 @@ from .. import __version__
 from ..config import DEFAULT_CONFIG, load_robot_config, logged_config
 from ..console import config_label, console, emit_json, print_table
 from ..fileio import sha256_of_file
-from .common import (BVH_SCALE, USER, add_examples, check_damage, examples_option, examples_provenance, read_options,
+from .common import (BVH_SCALE, JOINT_MAP, USER, add_examples, check_damage, examples_option, examples_provenance, read_options,
                      strict_option)
 
 
@@ -34,6 +38,7 @@ def run(
     config: Optional[str] = typer.Option(None, "--config", "-c", help="Robot config name or YAML path (default: the log's robot, else herb)."),
     json_out: bool = typer.Option(False, "--json", help="Print the summary as JSON on stdout."),
     bvh_scale: Optional[str] = BVH_SCALE,
+    joint_map: Optional[str] = JOINT_MAP,
     user: Optional[int] = USER,
     strict: bool = strict_option(),
     examples_file: Optional[Path] = examples_option(),
@@ -42,7 +47,10 @@ def run(
     from ..logs.summary import summarize
 
     robot = load_robot_config(config or DEFAULT_CONFIG)
-    options = read_options(bvh_scale, user)
+    if joint_map == "-":
+        _print_joint_map(session, robot)
+        return
+    options = read_options(bvh_scale, user, joint_map)
     contents = read_log(session, robot, options)
     notes: tuple[str, ...] = ()
     if config is None:
@@ -85,6 +93,23 @@ def run(
     if json_out:
         emit_json(report)
     _print(report, json_out)
+
+
+def _print_joint_map(session: Path, robot: Any) -> None:
+    """``--joint-map -``: the clip's map file on stdout (the finder's joints, the config's
+    ``session.joint_map`` applied), nothing else, so that ``> map.yaml`` gives a file to edit."""
+    import sys
+
+    from ..errors import RetargetError
+    from ..logs.bvh import suggest_joint_map
+    from ..logs.formats import kind_of
+    from .paths import check_input
+
+    check_input(session, "session log")
+    if kind_of(session) != "bvh":
+        raise RetargetError(f"{session}: --joint-map -: joint maps are for BVH clips; this is a {kind_of(session)} log")
+    sys.stdout.write(suggest_joint_map(session, dict(robot.session.joint_map or ())))
+    sys.stdout.flush()
 
 
 def _print(report: dict[str, Any], json_mode: bool) -> None:

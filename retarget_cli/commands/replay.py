@@ -21,7 +21,7 @@ import typer
 from .. import __version__
 from ..errors import RetargetError
 from .paths import bundled_sample_fallback
-from .common import BVH_SCALE, USER, examples_option, package_path_option, read_options, strict_option
+from .common import BVH_SCALE, JOINT_MAP, USER, examples_option, package_path_option, read_options, strict_option
 
 DEFAULT_MODEL = Path("model.yaml")
 MAX_JSON_EVENTS = 200  # the recording has them all; JSON lists the first ones and the total
@@ -55,6 +55,7 @@ def run(
     package_path: Optional[List[Path]] = package_path_option(),
     json_out: bool = typer.Option(False, "--json", help="Print the summary as JSON on stdout (tables go to stderr)."),
     bvh_scale: Optional[str] = BVH_SCALE,
+    joint_map: Optional[str] = JOINT_MAP,
     user: Optional[int] = USER,
     strict: bool = strict_option(),
 ) -> None:
@@ -71,7 +72,7 @@ def run(
     from .common import parse_drop
 
     check_output(out, "--out", "run.rrd")
-    inputs = _resolve(session, model, config, prior_only, stepwise, parse_drop(drop), examples_file, read_options(bvh_scale, user), strict)
+    inputs = _resolve(session, model, config, prior_only, stepwise, parse_drop(drop), examples_file, read_options(bvh_scale, user, joint_map), strict)
     result, robot = _replay(inputs, prior_only, stepwise)
     suggestions = _suggestions(inputs, result, suggest or (), prior_only)
     provenance = _provenance(inputs, stepwise, prior_only)

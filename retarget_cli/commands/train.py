@@ -17,7 +17,7 @@ from ..config import OPERATOR_ANGLES
 from ..console import config_label, emit_json, print_table
 from ..errors import RetargetError
 from .paths import bundled_sample_fallback
-from .common import BVH_SCALE, USER, examples_option, examples_provenance, no_examples_error, parse_drop, read_options, read_with_config, strict_option
+from .common import BVH_SCALE, JOINT_MAP, USER, examples_option, examples_provenance, no_examples_error, parse_drop, read_options, read_with_config, strict_option
 
 DEFAULT_MODEL = Path("model.yaml")
 
@@ -70,6 +70,7 @@ def run(
         False, "--timestamp", help="Record the creation time in the model (otherwise the file is byte-identical "
         "for the same inputs)."),
     bvh_scale: Optional[str] = BVH_SCALE,
+    joint_map: Optional[str] = JOINT_MAP,
     user: Optional[int] = USER,
     strict: bool = strict_option(),
 ) -> None:
@@ -90,7 +91,7 @@ def run(
 
     drop_numbers = parse_drop(drop)
     check_output(out, "--out", "model.yaml")
-    log, robot = read_with_config(session, config, read_session, examples_file, options=read_options(bvh_scale, user), strict=strict)
+    log, robot = read_with_config(session, config, read_session, examples_file, options=read_options(bvh_scale, user, joint_map), strict=strict)
     the_prior = _prior(prior, robot, log)
     settings = TrainingSettings.from_kernel_defaults(
         robot.kernel, policy=kernel, width=width, curvature=curvature, learning_rate=learning_rate,

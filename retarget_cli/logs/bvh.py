@@ -11,32 +11,25 @@ Yrotation`` -> ``Rz Rx Ry``, degrees; a point in the joint's frame maps to its p
 ``R p + t``); its local translation is ``OFFSET``, replaced by its position channels where it has
 them (the root's). World: ``R_w = R_w,parent R``, ``p = p_parent + R_w,parent t``.
 
-Joint names (after dropping a ``namespace:`` prefix such as Mixamo's ``mixamorig:``; case-insensitive)
-map to the tracker's joints by ``JOINT_MAP``, first match wins:
+Tracker joints (``head``, ``neck``, ``torso``, shoulders, elbows, hands, hips, knees, feet) are found
+by structure, not by a name list: ``logs/rig.py`` reads the hierarchy and the rest and moving geometry
+(the arm and leg chains, zero-length and twist bones skipped, names only for left and right), so
+CMU's two layouts, Mixamo/LAFAN1, Biovision/MocapBank, Daz/Poser, MakeHuman, H36M-style and PFNN
+rigs read alike. A user's joint map (``logs/joint_map.py``, ``--joint-map FILE.yaml``) overrides it
+joint by joint; a clip that is no human body (no two arm chains from a spine) is refused in one line
+unless the map names its joints. Needed: torso, both shoulders and one arm's elbow and hand; the neck
+may be missing (the skeleton uses the shoulders' midpoint), the head and the legs too.
 
-============== ===========================================================================
-tracker joint  BVH names (CMU / LAFAN1 / Mixamo use the first of each)
-============== ===========================================================================
-head           Head
-neck           Neck, Neck1
-torso          Spine1, Spine, Chest, Spine2, Hips
-left_shoulder  LeftArm, LeftUpperArm, l_shoulder   (``LeftShoulder`` is the clavicle there)
-left_elbow     LeftForeArm, LeftLowerArm, l_elbow
-left_hand      LeftHand, l_wrist
-left_hip       LeftUpLeg, LeftThigh, l_hip
-left_knee      LeftLeg, LeftShin, LeftLowLeg, l_knee
-left_foot      LeftFoot, l_ankle
-(right_*)      the same with Right / r_
-============== ===========================================================================
+Units (metres per BVH unit): ``--bvh-scale`` gives a number or one of ``UNITS``; by default the actor's
+standing height is measured on the joints that define it (``stature``: the tree path from the feet to
+the head or neck, pose-free, no end sites), and among the units giving a person of 1.0..2.4 m the one
+nearest 1.7 m (on a log scale) wins; a note says which and the height. No unit giving a human height
+is an error asking for ``--bvh-scale``. ``cmu`` is the CMU database's BVH unit (1/0.45 inch), ``dm``
+MakeHuman's.
 
-Units (metres per BVH unit): ``--bvh-scale`` gives a number or one of ``UNITS``; by default the
-unit that makes the rest pose's standing height (top to bottom along the up axis) nearest 1.7 m
-(on a log scale) is chosen, and a note says which and the height it gives; a height outside
-1.0..2.4 m with every unit is an error asking for ``--bvh-scale``. ``cmu`` is the CMU database's
-BVH unit (1/0.45 inch).
-
-Placement (the frame convention): the clip's up axis is the rest pose's hips-to-head direction
-(Y in nearly all files). The actor is turned about it so that its median facing direction
+Placement (the frame convention): the clip's up axis is the body's: the median over frames of the
+spine's bottom to the neck (``logs/rig.py``), never the zero-rotation pose (rigs whose bones lie
+along local X are not upright there). The actor is turned about it so that its median facing direction
 (``left x up``, left from the right to the left shoulder) points at the sensor, and moved so that
 its median torso stands 2.2 m in front of the sensor and 0.15 m above it: positions are then in
 the tracker's sensor frame (openni_depth_frame's ROS convention: x out of the sensor, y to the
@@ -50,17 +43,24 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Mapping
 
 import numpy as np
 
-from ..errors import RetargetError
+from ..errors import RetargetError, clipped
 from ..session import SKELETON_JOINTS, Examples, Session, StreamInfo
+from .joint_map import format_joint_map
+from .rig import NotHuman, RoleMap, find_roles
 
-UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "cmu": 0.0254 / 0.45}
+UNITS = {"m": 1.0, "dm": 0.1, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048, "cmu": 0.0254 / 0.45}
 HEIGHT_M = 1.7  # the standing height units are judged by
 HEIGHT_RANGE_M = (1.0, 2.4)
+#: The fraction of a standing height that the measured tree path spans (ankle to the head joint
+#: about 0.86 of stature along the leg and spine; to the neck 0.80; torso to head, neck, shoulders).
+STATURE_FRACTION = {"foot-head": 0.86, "foot-neck": 0.80, "torso-head": 0.30, "torso-neck": 0.24, "torso-shoulder": 0.22}
+JOINT_LIST_CHARS = 300  # an error's list of the clip's joints is clipped to this (with the count)
 SENSOR_DISTANCE_M = 2.2  # the actor's median torso in front of the sensor (skeleton.SensorPlacement)
 SENSOR_BELOW_TORSO_M = 0.15
 #: The largest coordinate (an OFFSET or a position channel, file units) read: 1e9 mm is 1,000 km, so
@@ -71,23 +71,6 @@ MAX_CLIP_S = 2.0**62 / 1e9  # the longest clip whose frame times fit int64 nanos
 SCHEMA = "BVH"
 TOPIC = "(bvh motion)"
 
-_SIDES = {"left": ("Left", "l_"), "right": ("Right", "r_")}
-_LIMB = {
-    "shoulder": ("{s}Arm", "{s}UpperArm", "{p}shoulder"),
-    "elbow": ("{s}ForeArm", "{s}LowerArm", "{p}elbow"),
-    "hand": ("{s}Hand", "{p}wrist"),
-    "hip": ("{s}UpLeg", "{s}Thigh", "{p}hip"),
-    "knee": ("{s}Leg", "{s}Shin", "{s}LowLeg", "{p}knee"),
-    "foot": ("{s}Foot", "{p}ankle"),
-}
-#: Tracker joint -> BVH joint names, first match wins (see the module docstring).
-JOINT_MAP: dict[str, tuple[str, ...]] = {
-    "head": ("Head",),
-    "neck": ("Neck", "Neck1"),
-    "torso": ("Spine1", "Spine", "Chest", "Spine2", "Hips"),
-    **{f"{side}_{part}": tuple(n.format(s=s, p=p) for n in names)
-       for side, (s, p) in _SIDES.items() for part, names in _LIMB.items()},
-}
 _AXES = {"x": 0, "y": 1, "z": 2}
 
 
@@ -102,10 +85,17 @@ class Clip:
     columns: list[int]  # per joint, its first column in ``motion``
     motion: np.ndarray  # (F, C)
     frame_time: float  # seconds
+    is_end: list[bool] = field(default_factory=list)  # per entry of ``names``: an End Site
+
+    def __post_init__(self) -> None:
+        if not self.is_end:
+            self.is_end = [False] * len(self.names)
 
 
-def read_bvh(path: Path, scale: str | None = None) -> tuple[Session, int]:
-    """The clip at ``path`` as a ``Session`` (no examples) and the file's size in bytes."""
+def read_bvh(path: Path, scale: str | None = None,
+             joint_map: Mapping[str, str | None] | None = None) -> tuple[Session, int]:
+    """The clip at ``path`` as a ``Session`` (no examples) and the file's size in bytes; ``joint_map``
+    (``logs/joint_map.py``) overrides the structural finder joint by joint."""
     try:
         text = path.read_text(encoding="utf-8", errors="replace")
     except OSError as exc:
@@ -113,10 +103,14 @@ def read_bvh(path: Path, scale: str | None = None) -> tuple[Session, int]:
     clip = parse(text, path)
     notes: list[str] = []
     rest = forward_kinematics(clip, rest=True)[0]  # (N, 3)
-    up = _up_axis(clip, rest, path)
-    metres = _scale(scale, rest, up, path, notes)
-    world = forward_kinematics(clip) * metres  # (F, N, 3)
-    positions = _tracker_joints(clip, world, path)
+    world = forward_kinematics(clip)  # (F, N, 3) file units
+    roles, found_up = _roles(clip, rest, world, joint_map, path, notes)
+    up = _up_axis(roles, world, found_up, path)
+    metres = _scale(scale, *stature(clip, roles, world), path, notes)
+    positions = np.full((world.shape[0], len(SKELETON_JOINTS), 3), np.nan)
+    for j, joint in enumerate(SKELETON_JOINTS):
+        if roles[joint] is not None:
+            positions[:, j] = world[:, roles[joint]] * metres
     positions = _place(positions, up, path, notes)
     frames = positions.shape[0]
     times = np.rint(np.arange(frames) * clip.frame_time * 1e9).astype(np.int64)
@@ -142,6 +136,7 @@ def parse(text: str, path: Path) -> Clip:
     parents: list[int] = []
     offsets: list[list[float]] = []
     channels: list[list[str]] = []
+    is_end: list[bool] = []
     stack: list[int] = []
     pending: int | None = None
     lines = head.splitlines()
@@ -161,6 +156,7 @@ def parse(text: str, path: Path) -> Clip:
                     raise ValueError(f"{words[0]} outside a joint")
                 name = f"{names[parent]}_end" if key == "END" else " ".join(words[1:])
                 names.append(name)
+                is_end.append(key == "END")
                 parents.append(parent)
                 offsets.append([0.0, 0.0, 0.0])
                 channels.append([])
@@ -210,7 +206,7 @@ def parse(text: str, path: Path) -> Clip:
         raise RetargetError(f"{path}: MOTION frame {int(np.flatnonzero(~np.isfinite(values))[0]) // width} holds a non-finite value")
     motion = values.reshape(frames, width)
     _check_positions(motion, names, channels, columns, path)
-    return Clip(names, parents, np.asarray(offsets, float), channels, columns, motion, frame_time)
+    return Clip(names, parents, np.asarray(offsets, float), channels, columns, motion, frame_time, is_end)
 
 
 def _check_positions(motion: np.ndarray, names: list[str], channels: list[list[str]], columns: list[int],
@@ -304,50 +300,140 @@ def forward_kinematics(clip: Clip, rest: bool = False) -> np.ndarray:
 # ----------------------------------------------------------------------------- tracker joints
 
 
-def _find(clip: Clip, joint: str) -> int | None:
-    keyed = {name.rsplit(":", 1)[-1].lower(): k for k, name in enumerate(clip.names)}
-    for candidate in JOINT_MAP[joint]:
-        k = keyed.get(candidate.lower())
-        if k is not None:
-            return k
-    return None
+def clip_joints(clip: Clip) -> list[int]:
+    """The clip's joints (not its end sites), in file order."""
+    return [k for k in range(len(clip.names)) if not clip.is_end[k]]
 
 
-def _tracker_joints(clip: Clip, world: np.ndarray, path: Path) -> np.ndarray:
-    found = {joint: _find(clip, joint) for joint in SKELETON_JOINTS}
-    needed = ("neck", "torso", "left_shoulder", "right_shoulder")
-    lacking = [j for j in needed if found[j] is None]
-    arms = [s for s in ("left", "right") if all(found[f"{s}_{p}"] is not None for p in ("shoulder", "elbow", "hand"))]
-    if lacking or not arms:
-        names = ", ".join(n for n in clip.names if not n.endswith("_end"))
-        missing = lacking or ["an arm's shoulder, elbow and hand"]
-        raise RetargetError(
-            f"{path}: BVH joints for {', '.join(missing)} not found (joints in the clip: {names}); "
-            "names read: CMU, LAFAN1, Mixamo (LeftArm, LeftForeArm, LeftHand, Neck, Spine1, ...), see logs/bvh.py JOINT_MAP"
-        )
-    positions = np.full((world.shape[0], len(SKELETON_JOINTS), 3), np.nan)
-    for j, joint in enumerate(SKELETON_JOINTS):
-        if found[joint] is not None:
-            positions[:, j] = world[:, found[joint]]
-    return positions
+def _finder_input(clip: Clip, rest: np.ndarray, world: np.ndarray) -> tuple[dict, dict, dict]:
+    joints = clip_joints(clip)
+    names = {k: clip.names[k] for k in joints}
+    parents = {names[k]: (names[clip.parents[k]] if clip.parents[k] >= 0 else None) for k in joints}
+    return (parents, {names[k]: rest[k] for k in joints}, {names[k]: world[:, k] for k in joints})
 
 
-def _up_axis(clip: Clip, rest: np.ndarray, path: Path) -> np.ndarray:
-    """Unit vector (file coordinates) from the hips (root) to the head in the rest pose."""
-    top = _find(clip, "head")
-    if top is None:
-        top = _find(clip, "neck")
-    if top is None:
-        raise RetargetError(f"{path}: no Head or Neck joint to find the clip's up axis")
-    rise = rest[top] - rest[0]
-    norm = np.linalg.norm(rise)
-    if norm == 0:
-        raise RetargetError(f"{path}: the rest pose's head is at the root; cannot find the up axis")
+def find_clip_roles(clip: Clip, rest: np.ndarray, world: np.ndarray, path: Path | str) -> RoleMap:
+    """The structural finder (``logs/rig.py``) on the clip; ``NotHuman`` names the file and the clip's joints."""
+    try:
+        return find_roles(*_finder_input(clip, rest, world))
+    except NotHuman as exc:
+        raise NotHuman(f"{path}: {exc}; joints in the clip: {_joint_list(clip)}; map them with --joint-map FILE.yaml "
+                       "(`retarget inspect CLIP --joint-map -` prints one to edit)") from None
+
+
+def _joint_list(clip: Clip) -> str:
+    names = [clip.names[k] for k in clip_joints(clip)]
+    return f"{clipped(', '.join(names), JOINT_LIST_CHARS)} ({len(names)} joints)"
+
+
+def _roles(clip: Clip, rest: np.ndarray, world: np.ndarray, joint_map: Mapping[str, str | None] | None,
+           path: Path, notes: list[str]) -> tuple[dict[str, int | None], np.ndarray | None]:
+    """Tracker joint -> clip joint index (None: absent), and the body's up from the finder (None with a
+    user map that replaces it). The user's map overrides the finder joint by joint."""
+    index = {clip.names[k]: k for k in reversed(clip_joints(clip))}  # a repeated name: its first joint
+    up = None
+    try:
+        found = find_clip_roles(clip, rest, world, path)
+        names = dict(found.joints)
+        up = found.up
+        notes.extend(f"BVH skeleton: {note}" for note in found.notes)
+    except NotHuman:
+        if not joint_map:
+            raise
+        names = {joint: None for joint in SKELETON_JOINTS}
+    if joint_map:
+        unknown = sorted({v for v in joint_map.values() if v is not None and v not in index})
+        if unknown:
+            raise RetargetError(f"{path}: the joint map names joints the clip lacks: {clipped(', '.join(unknown), JOINT_LIST_CHARS)}; "
+                                f"joints in the clip: {_joint_list(clip)}")
+        names.update(joint_map)
+        up = None  # the user's joints define the body
+    roles = {joint: (None if names.get(joint) is None else index[names[joint]]) for joint in SKELETON_JOINTS}
+    notes.append("BVH joints" + (" (joint map applied)" if joint_map else " (found by structure)") + ": "
+                 + ", ".join(f"{j} {clip.names[k]}" for j, k in roles.items() if k is not None)
+                 + "; none for " + (", ".join(j for j, k in roles.items() if k is None) or "-"))
+    lacking = [j for j in ("torso", "left_shoulder", "right_shoulder") if roles[j] is None]
+    arms = [s for s in ("left", "right") if all(roles[f"{s}_{p}"] is not None for p in ("shoulder", "elbow", "hand"))]
+    if not arms:
+        lacking += [f"{s}_{p}" for s in ("left", "right") for p in ("elbow", "hand") if roles[f"{s}_{p}"] is None]
+    if lacking:
+        raise RetargetError(f"{path}: tracker joints not found: {', '.join(lacking)}; joints in the clip: {_joint_list(clip)}; "
+                            "map them with --joint-map FILE.yaml (`retarget inspect CLIP --joint-map -` prints one to edit)")
+    return roles, up
+
+
+def suggest_joint_map(path: Path, joint_map: Mapping[str, str | None] | None = None) -> str:
+    """A ready-to-edit map file for the clip at ``path``: what the finder found (or nulls where it found
+    no human), with ``joint_map``'s entries applied; the clip's joints in a comment."""
+    try:
+        text = path.read_text(encoding="utf-8", errors="replace")
+    except OSError as exc:
+        raise RetargetError(f"{path}: cannot read ({exc.strerror})") from None
+    clip = parse(text, path)
+    rest = forward_kinematics(clip, rest=True)[0]
+    notes: tuple[str, ...] = ()
+    try:
+        found = find_roles(*_finder_input(clip, rest, forward_kinematics(clip)))
+        roles, notes = dict(found.joints), found.notes
+    except NotHuman as exc:
+        roles = {joint: None for joint in SKELETON_JOINTS}
+        notes = (f"{exc}: fill in every joint you can (torso, both shoulders and an arm at least)",)
+    roles.update(joint_map or {})
+    return format_joint_map(roles, [clip.names[k] for k in clip_joints(clip)], path.name, notes)
+
+
+def _up_axis(roles: dict[str, int | None], world: np.ndarray, found_up: np.ndarray | None, path: Path) -> np.ndarray:
+    """Unit vector (file coordinates): the finder's (spine bottom to neck, median over frames), else the
+    median of torso to neck (head, else the shoulders' midpoint) over frames: from the body, never
+    from the zero-rotation pose."""
+    if found_up is not None:
+        return found_up
+    top_joint = roles["neck"] if roles["neck"] is not None else roles["head"]
+    if top_joint is not None:
+        top = world[:, top_joint]
+    else:
+        top = (world[:, roles["left_shoulder"]] + world[:, roles["right_shoulder"]]) / 2
+    rise = np.median(top - world[:, roles["torso"]], axis=0)
+    norm = float(np.linalg.norm(rise))
+    if not norm > 0:
+        raise RetargetError(f"{path}: the torso is at the neck (or the shoulders' midpoint) in the median frame; "
+                            "cannot find the clip's up axis")
     return rise / norm
 
 
-def _scale(scale: str | None, rest: np.ndarray, up: np.ndarray, path: Path, notes: list[str]) -> float:
-    height = float(np.ptp(rest @ up))
+def _path_length(clip: Clip, bones: np.ndarray, a: int, b: int) -> float:
+    """Sum of bone lengths on the tree path from joint ``a`` to joint ``b`` (``bones[k]``: joint k to its parent)."""
+    up_a = [a]
+    while clip.parents[up_a[-1]] >= 0:
+        up_a.append(clip.parents[up_a[-1]])
+    seen = set(up_a)
+    total, k = 0.0, b
+    while k not in seen:
+        total += bones[k]
+        k = clip.parents[k]
+    return total + sum(bones[j] for j in up_a[:up_a.index(k)])
+
+
+def stature(clip: Clip, roles: dict[str, int | None], world: np.ndarray) -> tuple[float, str]:
+    """The actor's standing height in file units and what it was measured on: the tree path from each
+    foot (ankle) to the head (else the neck), over median bone lengths (pose-free: raised arms, a bent
+    rest pose and end sites change nothing), divided by the fraction of a standing height that path
+    spans (``STATURE_FRACTION``); without feet, hips-to-head over its fraction."""
+    bones = np.zeros(len(clip.names))
+    has_parent = np.asarray(clip.parents) >= 0
+    lengths = np.linalg.norm(world[:, has_parent] - world[:, np.asarray(clip.parents)[has_parent]], axis=2)
+    bones[has_parent] = np.median(lengths, axis=0)
+    top_role = "head" if roles["head"] is not None else "neck" if roles["neck"] is not None else None
+    feet = [roles[f] for f in ("left_foot", "right_foot") if roles[f] is not None]
+    if top_role is not None and feet:
+        span = float(np.mean([_path_length(clip, bones, foot, roles[top_role]) for foot in feet]))
+        return span / STATURE_FRACTION[f"foot-{top_role}"], f"feet to {top_role}"
+    top = roles[top_role] if top_role is not None else roles["left_shoulder"]
+    part = top_role or "shoulder"
+    return _path_length(clip, bones, roles["torso"], top) / STATURE_FRACTION[f"torso-{part}"], f"torso to {part}"
+
+
+def _scale(scale: str | None, height: float, measured_on: str, path: Path, notes: list[str]) -> float:
     if scale is not None:
         text = str(scale).strip().lower()
         if text in UNITS:
@@ -359,15 +445,16 @@ def _scale(scale: str | None, rest: np.ndarray, up: np.ndarray, path: Path, note
         if not (math.isfinite(value) and value > 0):
             raise RetargetError(f"--bvh-scale {scale!r}: give metres per BVH unit (e.g. 0.01) or one of {', '.join(UNITS)}")
         return value
-    unit = min(UNITS, key=lambda u: abs(math.log(max(height * UNITS[u], 1e-12) / HEIGHT_M)))
-    metres = height * UNITS[unit]
-    if not HEIGHT_RANGE_M[0] <= metres <= HEIGHT_RANGE_M[1]:
+    plausible = [u for u in UNITS if HEIGHT_RANGE_M[0] <= height * UNITS[u] <= HEIGHT_RANGE_M[1]]
+    if not plausible:
+        options = ", ".join(f"{height * UNITS[u]:.3g} m in {u}" for u in UNITS)
         raise RetargetError(
-            f"{path}: cannot tell the BVH unit: the rest pose is {height:g} units tall ({metres:.2f} m in {unit}, "
-            f"the nearest to a {HEIGHT_M} m person); pass --bvh-scale (metres per unit, or one of {', '.join(UNITS)})"
-        )
-    notes.append(f"BVH unit: {unit} ({UNITS[unit]:g} m per unit), chosen from the rest pose's height of {height:g} units "
-                 f"= {metres:.2f} m; --bvh-scale overrides")
+            f"{path}: cannot tell the BVH unit: the actor is {height:.4g} units tall ({measured_on}), which no unit makes "
+            f"a person of {HEIGHT_RANGE_M[0]}-{HEIGHT_RANGE_M[1]} m ({options}); pass --bvh-scale (metres per unit, "
+            f"or one of {', '.join(UNITS)})")
+    unit = min(plausible, key=lambda u: abs(math.log(height * UNITS[u] / HEIGHT_M)))
+    notes.append(f"BVH unit: {unit} ({UNITS[unit]:g} m per unit), chosen from the actor's height of {height:.4g} units "
+                 f"({measured_on}) = {height * UNITS[unit]:.2f} m; --bvh-scale overrides")
     return UNITS[unit]
 
 

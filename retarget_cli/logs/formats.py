@@ -27,10 +27,13 @@ class ReadOptions:
       ``logs/bvh.py`` UNITS), or ``None`` to infer the unit from the actor's standing height.
     - ``user``: the tracked user who is the operator (``--user``; openni's ``_<user>`` suffix, 0 for
       none), or ``None`` for ``logs.operator``'s choice.
+    - ``joint_map``: a user's joint map (``--joint-map``; ``logs/joint_map.py``) as ``(tracker joint,
+      clip joint or None)`` pairs, or ``None`` (then the robot config's ``session.joint_map``, if any).
     """
 
     bvh_scale: str | None = None
     user: int | None = None
+    joint_map: tuple[tuple[str, str | None], ...] | None = None
 
 
 def kind_of(path: Path) -> str:

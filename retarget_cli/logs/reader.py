@@ -127,7 +127,9 @@ def read_log(path: str | os.PathLike[str], config: RobotConfig | None = None,
     if kind == "bvh":  # motion capture: no topics, an actor as the operator (logs/bvh.py)
         from .bvh import read_bvh
 
-        session, size = read_bvh(path, (options or formats.ReadOptions()).bvh_scale)
+        options = options or formats.ReadOptions()
+        joint_map = options.joint_map if options.joint_map is not None else settings.joint_map
+        session, size = read_bvh(path, options.bvh_scale, dict(joint_map) if joint_map else None)
         stream = session.skeleton_stream
         return LogContents(session, [TopicInfo(stream.topic, stream.schema, stream.encoding, stream.messages)], size)
     scan = _Scan(path, settings, user=(options or formats.ReadOptions()).user)
