@@ -28,8 +28,8 @@ is an error asking for ``--bvh-scale``. ``cmu`` is the CMU database's BVH unit (
 MakeHuman's.
 
 Placement (the frame convention): the clip's up axis is the body's: the median over frames of the
-spine's bottom to the neck (``logs/rig.py``), never the zero-rotation pose (rigs whose bones lie
-along local X are not upright there). The actor is turned about it so that its median facing direction
+torso-to-neck line (else torso to head, else to the shoulders' midpoint; the body frame's own z),
+never the zero-rotation pose (rigs whose bones lie along local X are not upright there). The actor is turned about it so that its median facing direction
 (``left x up``, left from the right to the left shoulder) points at the sensor, and moved so that
 its median torso stands 2.2 m in front of the sensor and 0.15 m above it: positions are then in
 the tracker's sensor frame (openni_depth_frame's ROS convention: x out of the sensor, y to the
@@ -104,8 +104,8 @@ def read_bvh(path: Path, scale: str | None = None,
     notes: list[str] = []
     rest = forward_kinematics(clip, rest=True)[0]  # (N, 3)
     world = forward_kinematics(clip)  # (F, N, 3) file units
-    roles, found_up = _roles(clip, rest, world, joint_map, path, notes)
-    up = _up_axis(roles, world, found_up, path)
+    roles = _roles(clip, rest, world, joint_map, path, notes)
+    up = _up_axis(roles, world, path)
     metres = _scale(scale, *stature(clip, roles, world), path, notes)
     positions = np.full((world.shape[0], len(SKELETON_JOINTS), 3), np.nan)
     for j, joint in enumerate(SKELETON_JOINTS):
@@ -327,15 +327,12 @@ def _joint_list(clip: Clip) -> str:
 
 
 def _roles(clip: Clip, rest: np.ndarray, world: np.ndarray, joint_map: Mapping[str, str | None] | None,
-           path: Path, notes: list[str]) -> tuple[dict[str, int | None], np.ndarray | None]:
-    """Tracker joint -> clip joint index (None: absent), and the body's up from the finder (None with a
-    user map that replaces it). The user's map overrides the finder joint by joint."""
+           path: Path, notes: list[str]) -> dict[str, int | None]:
+    """Tracker joint -> clip joint index (None: absent); the user's map overrides the finder joint by joint."""
     index = {clip.names[k]: k for k in reversed(clip_joints(clip))}  # a repeated name: its first joint
-    up = None
     try:
         found = find_clip_roles(clip, rest, world, path)
         names = dict(found.joints)
-        up = found.up
         notes.extend(f"BVH skeleton: {note}" for note in found.notes)
     except NotHuman:
         if not joint_map:
@@ -347,7 +344,6 @@ def _roles(clip: Clip, rest: np.ndarray, world: np.ndarray, joint_map: Mapping[s
             raise RetargetError(f"{path}: the joint map names joints the clip lacks: {clipped(', '.join(unknown), JOINT_LIST_CHARS)}; "
                                 f"joints in the clip: {_joint_list(clip)}")
         names.update(joint_map)
-        up = None  # the user's joints define the body
     roles = {joint: (None if names.get(joint) is None else index[names[joint]]) for joint in SKELETON_JOINTS}
     notes.append("BVH joints" + (" (joint map applied)" if joint_map else " (found by structure)") + ": "
                  + ", ".join(f"{j} {clip.names[k]}" for j, k in roles.items() if k is not None)
@@ -359,7 +355,7 @@ def _roles(clip: Clip, rest: np.ndarray, world: np.ndarray, joint_map: Mapping[s
     if lacking:
         raise RetargetError(f"{path}: tracker joints not found: {', '.join(lacking)}; joints in the clip: {_joint_list(clip)}; "
                             "map them with --joint-map FILE.yaml (`retarget inspect CLIP --joint-map -` prints one to edit)")
-    return roles, up
+    return roles
 
 
 def suggest_joint_map(path: Path, joint_map: Mapping[str, str | None] | None = None) -> str:
@@ -382,12 +378,10 @@ def suggest_joint_map(path: Path, joint_map: Mapping[str, str | None] | None = N
     return format_joint_map(roles, [clip.names[k] for k in clip_joints(clip)], path.name, notes)
 
 
-def _up_axis(roles: dict[str, int | None], world: np.ndarray, found_up: np.ndarray | None, path: Path) -> np.ndarray:
-    """Unit vector (file coordinates): the finder's (spine bottom to neck, median over frames), else the
-    median of torso to neck (head, else the shoulders' midpoint) over frames: from the body, never
-    from the zero-rotation pose."""
-    if found_up is not None:
-        return found_up
+def _up_axis(roles: dict[str, int | None], world: np.ndarray, path: Path) -> np.ndarray:
+    """Unit vector (file coordinates): the median over frames of torso to neck (else head, else the
+    shoulders' midpoint), the body frame's own z (``skeleton.body_frames``): from the body, never from
+    the zero-rotation pose, and the same whether the joints came from the finder or a map."""
     top_joint = roles["neck"] if roles["neck"] is not None else roles["head"]
     if top_joint is not None:
         top = world[:, top_joint]
