@@ -151,8 +151,8 @@ def test_bvh_elbow_bend_is_the_angle_between_the_clips_upper_arm_and_forearm(tmp
 
     # one rigid placement per frame: the bones' lengths and mutual angles (Gram matrix) are the clip's own, in metres
     bones = [("RightArm", "RightForeArm", "right_shoulder", "right_elbow"), ("RightForeArm", "RightHand", "right_elbow", "right_hand"),
-             ("Spine1", "Neck", "torso", "neck"), ("RightArm", "LeftArm", "right_shoulder", "left_shoulder"),
-             ("Spine1", "LeftUpLeg", "torso", "left_hip")]
+             ("Spine", "Neck", "torso", "neck"), ("RightArm", "LeftArm", "right_shoulder", "left_shoulder"),
+             ("Spine", "LeftUpLeg", "torso", "left_hip")]
     j = {name: k for k, name in enumerate(SKELETON_JOINTS)}
     expected = np.stack([truth[b] - truth[a] for a, b, _, _ in bones], axis=1) * 0.01
     found = np.stack([session.positions[:, j[d]] - session.positions[:, j[c]] for _, _, c, d in bones], axis=1)
@@ -178,16 +178,17 @@ def test_bvh_units_are_inferred_or_given_and_change_nothing_else(tmp_path):
     assert not any("BVH unit" in w for w in given.warnings)
     j = SKELETON_JOINTS.index("right_shoulder"), SKELETON_JOINTS.index("right_elbow")
     np.testing.assert_allclose(np.linalg.norm(given.positions[:, j[1]] - given.positions[:, j[0]], axis=1), 0.56, atol=1e-6)
-    with pytest.raises(RetargetError, match=r"--bvh-scale 'feet': give metres per BVH unit .* one of m, cm, mm, in, cmu"):
+    with pytest.raises(RetargetError, match=r"--bvh-scale 'feet': give metres per BVH unit .* one of m, dm, cm, mm, in, ft, cmu"):
         read_session(in_cm, HERB, ReadOptions(bvh_scale="feet"))
 
 
-def test_bvh_without_arm_joints_names_what_it_has(tmp_path):
+def test_bvh_arm_joints_are_found_by_structure_whatever_their_names(tmp_path):
+    """Forearms renamed to names no list holds: the same joints are found (the hierarchy decides)."""
     text = bvh_text(motion(3)).replace("RightForeArm", "RightElbowThing").replace("LeftForeArm", "LeftElbowThing")
     path = tmp_path / "odd.bvh"
     path.write_text(text)
-    with pytest.raises(RetargetError, match=r"odd\.bvh: BVH joints for an arm's shoulder, elbow and hand not found \(joints in the clip: Hips, "):
-        read_session(path, HERB)
+    session = read_session(path, HERB)
+    assert any("right_elbow RightElbowThing," in w for w in session.warnings)
     short = tmp_path / "short.bvh"
     short.write_text(bvh_text(motion(3))[:-40])
     with pytest.raises(RetargetError, match=r"short\.bvh: MOTION holds \d+ numbers, but 3 frames x \d+ channels need"):
@@ -337,66 +338,83 @@ def test_bvh_position_channels_replace_the_offset_in_world_positions(tmp_path, r
     np.testing.assert_array_equal(forward_kinematics(clip, rest=True)[0, 0], [0.0, 95.0, 0.0])
 
 
-def small_tree(neck=(0, 0.375, 0), head=(0, 0.125, 0), head_name="Head") -> list:
-    """A minimal readable actor in metres (Y up, facing +Z, left at +X): hips (the torso) at the origin, neck,
-    head, arms at the neck; the lowest point is an End Site under the hips (see ``small_clip``)."""
+def small_tree(neck=(0, 0.375, 0), head=(0, 0.125, 0), head_name="Head", leg=0.45) -> list:
+    """A minimal readable actor in metres (Y up, facing +Z, left at +X): hips at the origin, a spine
+    joint (the torso) 0.125 m up, neck, head, arms at the neck, legs of two bones of ``leg`` metres."""
     return [
         ("Hips", None, (0, 0, 0), ["Xposition", "Yposition", "Zposition"] + ROT),
-        ("Neck", "Hips", neck, ROT), (head_name, "Neck", head, ROT),
+        ("Spine", "Hips", (0, 0.125, 0), ROT), ("Neck", "Spine", neck, ROT), (head_name, "Neck", head, ROT),
         ("LeftArm", "Neck", (0.125, 0, 0), ROT), ("LeftForeArm", "LeftArm", (0.25, 0, 0), ROT),
         ("LeftHand", "LeftForeArm", (0.25, 0, 0), ROT), ("RightArm", "Neck", (-0.125, 0, 0), ROT),
+        ("RightForeArm", "RightArm", (-0.25, 0, 0), ROT), ("RightHand", "RightForeArm", (-0.25, 0, 0), ROT),
+        ("LeftUpLeg", "Hips", (0.1, 0, 0), ROT), ("LeftLeg", "LeftUpLeg", (0, -leg, 0), ROT), ("LeftFoot", "LeftLeg", (0, -leg, 0), ROT),
+        ("RightUpLeg", "Hips", (-0.1, 0, 0), ROT), ("RightLeg", "RightUpLeg", (0, -leg, 0), ROT), ("RightFoot", "RightLeg", (0, -leg, 0), ROT),
     ]
 
 
-def small_clip(path, tree: list, foot: float) -> None:
-    """Two frames in the rest pose (every channel 0), the hips' End Site ``foot`` below them."""
+def small_clip(path, tree: list, scale: float = 1.0, end_sites: dict | None = None) -> None:
+    """Two frames in the rest pose (every channel 0), written ``scale`` file units per metre."""
     values = {n: np.zeros((2, len(c))) for n, _, _, c in tree}
-    path.write_text(bvh_text(values, tree=tree, end_sites={"Hips": (0, -foot, 0)}))
+    path.write_text(bvh_text(values, scale=scale, tree=tree, end_sites=end_sites or {}))
 
 
-@pytest.mark.parametrize("foot, height", [(0.5, 1.0), (1.9, 2.4)])
-def test_bvh_units_accept_a_standing_height_of_exactly_1_0_and_2_4_m(tmp_path, foot, height):
-    """The documented range 1.0..2.4 m includes its ends: a metre clip whose head is 0.5 m above the
-    hips and whose lowest point ``foot`` below them reads in metres, with the note saying so."""
-    assert 0.5 + foot == height  # exact in binary: the rest pose's height is the boundary itself
-    path = tmp_path / "edge.bvh"
-    small_clip(path, small_tree(), foot)
+#: Metres per unit of each unit the reader knows (logs/bvh.py UNITS, written out here).
+UNIT_METRES = {"m": 1.0, "dm": 0.1, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048, "cmu": 0.0254 / 0.45}
+
+
+@pytest.mark.parametrize("unit", sorted(UNIT_METRES))
+def test_bvh_units_come_from_the_stature_on_the_joints_not_end_sites_or_raised_arms(tmp_path, unit):
+    """The same 1.7 m actor written in each unit reads in that unit: its height is the tree path from
+    the feet to the head (0.45 + 0.45 + 0.125 + 0.375 + 0.125 + the 0.1 hip offset = 1.625 m) over the
+    0.86 of a standing height it spans (1.89 m); a 2 m head-top End Site and arms raised over the head
+    in the rest pose change nothing."""
+    tree = small_tree()
+    raised = [(n, p, (o[0], 0.25, 0) if n.endswith(("ForeArm", "Hand")) else o, c) for n, p, o, c in tree]
+    path = tmp_path / "actor.bvh"
+    small_clip(path, raised, 1.0 / UNIT_METRES[unit], end_sites={"Head": (0, 2.0, 0)})
     session = read_session(path, HERB)
-    assert session.metadata["bvh_scale_m"] == "1.0"
-    assert f"BVH unit: m (1 m per unit), chosen from the rest pose's height of {height:g} units = {height:.2f} m; --bvh-scale overrides" in session.warnings
+    height = 1.625 / 0.86 / UNIT_METRES[unit]
+    note = next(w for w in session.warnings if w.startswith("BVH unit"))
+    assert note.startswith(f"BVH unit: {unit} ({UNIT_METRES[unit]:g} m per unit), chosen from the actor's height of "
+                           f"{height:.4g} units (feet to head) = 1.89 m"), note
+    assert session.metadata["bvh_scale_m"] == repr(UNIT_METRES[unit])
 
 
-NEAREST = "the nearest to a 1.7 m person); pass --bvh-scale (metres per unit, or one of m, cm, mm, in, cmu)"
-
-
-@pytest.mark.parametrize("tree, foot, why", [
-    (small_tree(), 0.49, f"cannot tell the BVH unit: the rest pose is 0.99 units tall (0.99 m in m, {NEAREST}"),
-    (small_tree(), 1.95, f"cannot tell the BVH unit: the rest pose is 2.45 units tall (2.45 m in m, {NEAREST}"),
-    ([(n, "Hips" if p == "Neck" else p, o, c) for n, p, o, c in small_tree(head_name="Skull") if n != "Neck"],  # no Neck
-     1.2, "no Head or Neck joint to find the clip's up axis"),
-    (small_tree(head=(0, -0.375, 0)), 1.2, "the rest pose's head is at the root; cannot find the up axis"),
-], ids=["too short", "too tall", "no head or neck", "head at the root"])
-def test_bvh_height_and_up_axis_errors_are_one_line_naming_the_file(tmp_path, tree, foot, why):
+def test_bvh_units_with_no_human_height_in_any_unit_are_one_line_naming_bvh_scale(tmp_path):
+    """Legs of 0.8415 units: a path of 2.408 units from the feet to the head, 2.8 units tall: 2.8 m in
+    m, 0.85 m in ft, 0.28 m in dm: no unit gives 1.0..2.4 m (the gap between ft and m)."""
     path = tmp_path / "odd.bvh"
-    small_clip(path, tree, foot)
+    small_clip(path, small_tree(leg=0.8415))
     with pytest.raises(RetargetError) as caught:
         read_session(path, HERB)
-    assert str(caught.value) == f"{path}: {why}"
+    text = str(caught.value)
+    assert text.startswith(f"{path}: cannot tell the BVH unit: the actor is 2.8 units tall (feet to head), which no unit makes "
+                           "a person of 1.0-2.4 m (2.8 m in m, 0.28 m in dm"), text
+    assert text.endswith("pass --bvh-scale (metres per unit, or one of m, dm, cm, mm, in, ft, cmu)")
+
+
+def test_bvh_without_head_or_neck_reads_with_the_shoulders_midpoint(tmp_path):
+    """No joint above the arms (the clip that said 'no Head or Neck joint to find the clip's up axis'):
+    the neck is the joint the arms hang from, the head absent; every frame's angles defined."""
+    tree = [(n, "Spine" if p == "Neck" else p, o, c) for n, p, o, c in small_tree() if n not in ("Neck", "Head")]
+    path = tmp_path / "headless.bvh"
+    small_clip(path, tree)
+    session = read_session(path, HERB)
+    j = {name: k for k, name in enumerate(SKELETON_JOINTS)}
+    assert np.isnan(session.positions[:, j["head"]]).all()
+    assert arm_angles(session, HERB, joint_limits(HERB)).valid.all()
 
 
 @pytest.mark.parametrize("head_name", ["Head", "Skull"])
-def test_bvh_up_axis_is_hips_to_head_else_hips_to_neck(tmp_path, head_name):
-    """The neck leans 0.125 m forward, the head sits straight above the hips: with a Head the hips-to-head
-    line becomes the sensor's z (the neck forward of it, towards the sensor: -x); a clip with no joint named
-    Head (here ``Skull``) falls back to the hips-to-neck line."""
+def test_bvh_up_axis_is_the_body_frames_torso_to_neck(tmp_path, head_name):
+    """The neck leans 0.125 m forward of the spine joint (the torso): the torso-to-neck line becomes the
+    sensor's z, whatever the head is named (structure decides), the head straight above the hips
+    then behind that line (+x: away from the sensor the actor faces)."""
     path = tmp_path / "lean.bvh"
-    small_clip(path, small_tree(neck=(0, 0.375, 0.125), head=(0, 0.125, -0.125), head_name=head_name), 1.2)
+    small_clip(path, small_tree(neck=(0, 0.375, 0.125), head=(0, 0.125, -0.125), head_name=head_name))
     session = read_session(path, HERB)
     j = {name: k for k, name in enumerate(SKELETON_JOINTS)}
     rise = session.positions[:, j["neck"]] - session.positions[:, j["torso"]]
-    if head_name == "Head":
-        np.testing.assert_allclose(session.positions[:, j["head"]] - session.positions[:, j["torso"]], [[0, 0, 0.5]] * 2, atol=1e-12)
-        np.testing.assert_allclose(rise, [[-0.125, 0, 0.375]] * 2, atol=1e-12)
-    else:
-        assert np.isnan(session.positions[:, j["head"]]).all()
-        np.testing.assert_allclose(rise, [[0, 0, np.hypot(0.375, 0.125)]] * 2, atol=1e-12)
+    np.testing.assert_allclose(rise, [[0, 0, np.hypot(0.375, 0.125)]] * 2, atol=1e-12)
+    head = session.positions[:, j["head"]] - session.positions[:, j["torso"]]
+    assert (head[:, 0] > 0.05).all()

@@ -59,6 +59,9 @@ INLINE_DEG = 6.0
 SHORT_END = 0.4
 #: Two chains pair as left and right when their lengths agree within this ratio.
 PAIR_RATIO = 1.35
+#: A lone joint above the arms' hub farther than this many upper arms from the shoulders' midpoint is
+#: the head (a neck base lies near the shoulders' line, a head's joint about half an upper arm above).
+HEAD_ABOVE_SHOULDERS = 0.3
 MAX_MOTION_FRAMES = 240  # frames sampled for in-line bones and the up direction
 
 
@@ -134,6 +137,7 @@ class _Finder:
                  motion: Mapping[str, np.ndarray] | None) -> None:
         self.names = list(parents)
         index = {n: k for k, n in enumerate(self.names)}
+        self.index = index
         self.parent = [-1 if parents[n] is None else index.get(parents[n], -1) for n in self.names]
         self.children: list[list[int]] = [[] for _ in self.names]
         for k, p in enumerate(self.parent):
@@ -218,7 +222,10 @@ class _Finder:
             points = self._significant(chain, "leg")
             for role, k in zip(("foot", "knee", "hip"), reversed(points[1:])):
                 roles[f"{side}_{role}"] = self.names[k]
-        neck, head = self._neck_and_head(hub, head_chain)
+        shoulders = [self.rest[self.index[roles[f"{s}_shoulder"]]] for s in ("left", "right")]
+        upper_arm = float(np.mean([np.linalg.norm(self.rest[self.index[roles[f"{s}_elbow"]]] - self.rest[self.index[roles[f"{s}_shoulder"]]])
+                                   for s in ("left", "right")]))
+        neck, head = self._neck_and_head(hub, head_chain, (shoulders[0] + shoulders[1]) / 2, upper_arm)
         roles["neck"] = self.names[neck]
         roles["head"] = None if head is None else self.names[head]
         roles["torso"] = self.names[self._torso(spine, neck)]
@@ -359,7 +366,7 @@ class _Finder:
         half = along[-1] / 2
         return min(below, key=lambda k: abs(along[spine.index(k)] - half))
 
-    def _neck_and_head(self, hub: int, chain: _Chain | None) -> tuple[int, int | None]:
+    def _neck_and_head(self, hub: int, chain: _Chain | None, shoulders: np.ndarray, upper_arm: float) -> tuple[int, int | None]:
         if chain is None:
             return hub, None
         points = [k for k in chain.joints if np.linalg.norm(self.rest[k] - self.rest[hub]) >= SAME_POINT * self.scale]
@@ -367,7 +374,11 @@ class _Finder:
         self.zero_length += skipped
         if not points:
             return hub, None
-        if len(points) == 1:  # a neck whose end site is the head top (Daz/Poser's ``neck``)
+        if len(points) == 1:
+            # One joint above the hub: a head (well above the shoulders' line: the arms hang from the
+            # neck) or a neck whose End Site is the head top (Daz/Poser's ``neck``, near that line).
+            if np.linalg.norm(self.rest[points[0]] - shoulders) > HEAD_ABOVE_SHOULDERS * upper_arm:
+                return hub, points[0]
             return points[0], None
         return points[0], points[-1]
 
