@@ -199,30 +199,53 @@ def mirror(entries: list, *renames: tuple[str, str]) -> list:
     return [(rename(n), rename(p) if p in own else p, (-o[0], o[1], o[2]), c) for n, p, o, c in entries]
 
 
+#: LAFAN1's header and first frame as a published excerpt quotes them (see the data README): every
+#: joint Z Y X, the root's positions first; bones along local X.
+LAFAN1_FRAME = [float(v) for v in """-224.689499 91.882057 -431.625488 91.911438 5.797277 88.877003 -173.825528 -1.357308
+177.800425 -8.189491 -1.405895 -8.436305 72.185442 4.507118 -5.155255 21.454553 0.003093 -0.000001 -171.432885 6.949201 -171.416698
+-10.045297 3.093132 10.020026 77.536437 -5.597355 6.281055 21.454560 -0.003116 -0.000019 6.938949 -0.425479 0.083695 3.863257 -0.856897
+0.159520 3.545122 -0.855727 0.162024 5.062785 -5.967228 -2.955440 -18.981926 10.359066 -7.856502 -95.384773 -86.109622 -86.694348
+-1.744817 13.837001 -10.454342 -23.351689 -15.926113 1.189659 8.269972 -3.007814 30.896924 -101.166918 82.060809 81.176272 -5.484384
+-12.039369 6.737670 -22.244692 15.926982 -1.200329 7.052535 3.369541 -14.328745""".split()]
+
+
 def lafan1() -> list:
     """LAFAN1 (ubisoft-laforge-animation-dataset, CC BY-NC-ND 4.0: not shipped, see the data README):
-    its names, its offsets (cm) and channel orders; bones lie along local X in the zero-rotation pose."""
-    left_leg = [("LeftUpLeg", "Hips", (0.103456, 1.857829, 10.548506), ZYX), ("LeftLeg", "LeftUpLeg", (43.5, -0.000038, -0.000002), ZYX),
-                ("LeftFoot", "LeftLeg", (42.372192, 0.000015, -0.000007), ZYX), ("LeftToe", "LeftFoot", (17.299999, -0.000002, 0.000003), ZYX)]
-    right_leg = [(n.replace("Left", "Right"), p.replace("Left", "Right"), (o[0], o[1], -o[2]), c) for n, p, o, c in left_leg]
-    left_arm = [("LeftShoulder", "Spine2", (19.7458, -1.480366, 6.000108), ZYX), ("LeftArm", "LeftShoulder", (11.284125, -0.000009, -0.000018), ZYX),
-                ("LeftForeArm", "LeftArm", (33.000050, 0.000004, 0.000032), ZYX), ("LeftHand", "LeftForeArm", (25.200008, 0.000015, 0.000013), ZYX)]
-    right_arm = [(n.replace("Left", "Right"), p.replace("Left", "Right"), (o[0], o[1], -o[2]), c) for n, p, o, c in left_arm]
-    right_arm[0] = ("RightShoulder", "Spine2", (19.746100, -1.480370, -6.000108), ZYX)
-    return ([("Hips", None, (0.0, 0.0, 0.0), POS + ZYX)] + left_leg + right_leg
-            + [("Spine", "Hips", (6.901968, -2.603744, -0.000001), ZYX), ("Spine1", "Spine", (12.588099, 0.000002, 0.0), ZYX),
-               ("Spine2", "Spine1", (12.343206, 0.0, -0.000001), ZYX), ("Neck", "Spine2", (25.832890, -0.000004, 0.000004), ZYX),
-               ("Head", "Neck", (11.766613, 0.000012, 0.000006), ZYX)] + left_arm + right_arm)
+    its names, offsets (cm) and channel orders, in its file order; bones along local X at zero rotation."""
+    def side(name: str, sign: float, offsets: list) -> list:
+        parents = ["Hips", f"{name}UpLeg", f"{name}Leg", f"{name}Foot"]
+        return [(f"{name}{part}", parent, offset, ZYX) for part, parent, offset in zip(("UpLeg", "Leg", "Foot", "Toe"), parents, offsets)]
+
+    def arm(name: str, offsets: list) -> list:
+        parents = ["Spine2", f"{name}Shoulder", f"{name}Arm", f"{name}ForeArm"]
+        return [(f"{name}{part}", parent, offset, ZYX) for part, parent, offset in zip(("Shoulder", "Arm", "ForeArm", "Hand"), parents, offsets)]
+
+    return ([("Hips", None, (-224.689499, 91.882057, -431.625488), POS + ZYX)]
+            + side("Left", 1, [(0.103456, 1.857840, 10.548509), (43.5, -0.000042, 0.00001), (42.372192, 0.000019, 0.0), (17.299999, 0.0, 0.000003)])
+            + side("Right", -1, [(0.103456, 1.857823, -10.548508), (43.500042, -0.000027, 0.000004), (42.372261, 0.0, 0.00001),
+                                 (17.299994, -0.000006, 0.000017)])
+            + [("Spine", "Hips", (6.901967, -2.603732, -0.000003), ZYX), ("Spine1", "Spine", (12.588099, 0.00001, 0.000008), ZYX),
+               ("Spine2", "Spine1", (12.343201, -0.000018, -0.000005), ZYX), ("Neck", "Spine2", (25.832890, 0.000023, 0.000007), ZYX),
+               ("Head", "Neck", (11.766609, -0.000008, -0.000006), ZYX)]
+            + arm("Left", [(19.745909, -1.480347, 6.000101), (11.284133, 0.000018, -0.00002), (33.00005, -0.000013, 0.000019),
+                           (25.200005, 0.000032, 0.000011)])
+            + arm("Right", [(19.746101, -1.480358, -6.000078), (11.28414, 0.0, -0.000001), (33.000103, 0.000016, -0.000001),
+                            (25.199762, 0.000123, 0.000432)]))
 
 
 def lafan1_motion(tree: list, frames: int, seed: int = 3) -> dict[str, np.ndarray]:
-    """Upright as LAFAN1's data stands its actor up: the hips turned +90 degrees about Z (local X to
-    world Y), the legs back down (180 about Z), the arms down from the shoulders; wobbles on top."""
+    """Frame 0 LAFAN1's own first frame; then upright as its data stands the actor up (the hips turned
+    about 90 degrees about Z and X, the legs about 180), the arms down, wobbles on top."""
     values = wobble(tree, frames, seed)
-    values["Hips"][:, 3] += 90.0  # Zrotation (ZYX: first channel after the positions)
-    for side in ("Left", "Right"):
-        values[f"{side}UpLeg"][:, 0] += 180.0
-        values[f"{side}Arm"][:, 0] += -80.0 if side == "Left" else 80.0
+    column = 0
+    for name, _, _, channels in tree:
+        real = np.array(LAFAN1_FRAME[column:column + len(channels)])
+        values[name] = values[name] + real if name != "Hips" else np.tile(real, (frames, 1)) + values[name]
+        column += len(channels)
+    values["Hips"][0] = LAFAN1_FRAME[:6]
+    for name, *_ in tree:
+        if name != "Hips":
+            values[name][0] = LAFAN1_FRAME[sum(len(c) for n, _, _, c in tree[:[e[0] for e in tree].index(name)]):][:3]
     return values
 
 
@@ -336,13 +359,10 @@ def test_lafan1_bones_along_local_x_do_not_tilt_the_actor(tmp_path):
     body, so the placed hips-to-head line stands within a few degrees of vertical (the old reader
     took the rest pose's hips-to-head, X here, and laid the actor down)."""
     tree = lafan1()
-    values = lafan1_motion(tree, 60)
-    values["Hips"][:, 3:] = [90.0, 0.0, 0.0]  # only the hips' stand-up turn: a still, upright actor
-    for name, *_ in tree:
-        if name != "Hips":
-            values[name][:] = 0.0
-            if name.endswith("UpLeg"):
-                values[name][:, 0] = 180.0
+    values = {name: np.zeros((60, len(c))) for name, _, _, c in tree}
+    values["Hips"][:, 3] = 90.0  # only a stand-up turn of the hips (Z): a still, upright actor
+    for side in ("Left", "Right"):
+        values[f"{side}UpLeg"][:, 0] = 180.0
     path = tmp_path / "lafan1.bvh"
     path.write_text(bvh_text(values, tree=tree, end_sites={"Head": (10, 0, 0)}))
     session = read_session(path, HERB)

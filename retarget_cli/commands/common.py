@@ -27,8 +27,9 @@ from ..fileio import sha256_of_file
 #: commands take ``bvh_scale: Optional[str] = BVH_SCALE`` and pass ``read_options(bvh_scale)``).
 BVH_SCALE = typer.Option(
     None, "--bvh-scale", metavar="M|UNIT",
-    help="BVH sessions: metres per BVH unit (e.g. 0.01) or a unit: m, cm, mm, in, cmu (the CMU database's "
-    "1/0.45 inch). Default: the unit that makes the actor's standing height nearest 1.7 m (said in a note).",
+    help="BVH sessions: metres per BVH unit (e.g. 0.01) or a unit: m, dm, cm, mm, in, ft, cmu (the CMU database's "
+    "1/0.45 inch). Default: among the units making the actor a person of 1.0-2.4 m (height from the feet to the head), "
+    "the one nearest 1.7 m (said in a note).",
     show_default=False)
 
 
