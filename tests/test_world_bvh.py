@@ -478,3 +478,35 @@ def test_a_robot_config_session_joint_map_is_read_like_the_option(tmp_path):
     (tmp_path / "robot.yaml").write_text(yaml.safe_dump(base))
     with pytest.raises(RetargetError, match=r"robot\.yaml: session\.joint_map: unknown tracker joint 'torsoo'; valid: head"):
         load_robot_config(str(tmp_path / "robot.yaml"))
+
+
+@pytest.mark.parametrize("command", ["inspect", "train", "replay", "compare-kernels", "audit", "convert"])
+def test_every_session_command_takes_the_joint_map(command, capsys):
+    from retarget_cli.cli import main
+
+    main([command, "--help"])  # returns normally (exit code 0)
+    assert "--joint-map" in capsys.readouterr().out
+
+
+def test_a_joint_map_changes_what_train_reads(tmp_path, monkeypatch, capsys):
+    """Through the CLI: convert with a map that swaps which clip joint is the torso; the written session's
+    torso track is that joint's, and `--joint-map -` outside inspect is one line."""
+    from cli_run import run_cli
+
+    from retarget_cli.logs.reader import read_session as read
+
+    clip = WORLD / "mocapbank_bvh_python.bvh"
+    mapping = tmp_path / "map.yaml"
+    mapping.write_text("joints:\n  torso: Chest2\n")
+    code, _, err = run_cli(monkeypatch, capsys, "convert", clip, "--out", tmp_path / "out.mcap", "--joint-map", mapping)
+    assert code == 0, err
+    plain = read(clip, HERB)
+    mapped = read(tmp_path / "out.mcap")
+    moved = np.linalg.norm(mapped.positions[:, J["torso"]] - mapped.positions[:, J["neck"]], axis=1)
+    before = np.linalg.norm(plain.positions[:, J["torso"]] - plain.positions[:, J["neck"]], axis=1)
+    tree, values = parse_text(clip.read_text())
+    truth = independent_positions(values, tree)
+    np.testing.assert_allclose(moved, np.linalg.norm(truth["Chest2"] - truth["Neck"], axis=1) * 0.01, atol=1e-6)
+    assert np.abs(moved - before).min() > 0.01
+    code, _, err = run_cli(monkeypatch, capsys, "train", clip, "--joint-map", "-")
+    assert code == 2 and err.count("\n") == 1 and "--joint-map -: only `retarget inspect" in err

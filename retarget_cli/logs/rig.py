@@ -13,9 +13,12 @@ How the body is found (names are only hints, for left and right):
    less than ``SMALL_BRANCH`` of the tree's longest leaf-to-leaf path (fingers, toes, eyes, jaw,
    head-top sites) is dropped. What remains ends in limbs: each leaf's *chain* runs up to the first
    joint where another kept branch leaves (its *hub*).
-2. Arms and legs are the two pairs of chains of similar length from one hub (or hubs along the
-   spine); the legs' hub is the one nearer the root (or, from one hub, the longer pair). No pair of
-   chains from a spine is "no human skeleton found" (``NotHuman``).
+2. Arms and legs are the two pairs of chains of similar length from one hub (or hubs close along the
+   spine); the legs are the longer pair (path lengths, whatever the pose), or, where the two pairs are
+   within 10 % and the tree is rooted on the spine (BVH at the hips), the pair whose hub is nearer the
+   root. A tree rooted at an extremity (a tf tree from a hand) is first re-rooted at its centre. No
+   pair of chains from a spine, one chain in two halves, or a lone limb beside the only pair (one arm
+   and two legs) is "no human skeleton found" (``NotHuman``).
 3. The spine is the tree path from the legs' hub (the root if there are no legs) to the arms' hub.
    ``torso`` is its joint nearest half way along it; ``neck`` is the first joint of the head chain that
    is a distinct point from the arms' hub (CMU's ``Neck``, at OFFSET 0 0 0 from ``Spine1``, is
@@ -31,8 +34,9 @@ How the body is found (names are only hints, for left and right):
 5. Left and right: from names (``Left``, ``L_``, ``_L``, ``.L``, ``lShldr``, ``lcollar`` ...); where
    names do not tell, from geometry: forward from the feet's toes (or +Z, BVH's convention) and
    ``left = up x forward``.
-6. Up: the median over frames (else the rest pose) of the direction from the spine's bottom to the
-   neck (head when there is no distinct neck): from the body, never from a zero-rotation pose.
+6. Up (``RoleMap.up``): the median over frames (else the rest pose) of the direction from the
+   spine's bottom to the neck (the head when the neck is the spine's bottom): from the body, never
+   from a zero-rotation pose. (``logs/bvh.py`` places its actor by the body frame's own torso-to-neck.)
 
 Coordinates are whatever the caller's are; nothing here assumes Y or Z up.
 """
@@ -154,7 +158,38 @@ class _Finder:
         self.twist: list[str] = []  # in-line joints skipped
         roots = [k for k, p in enumerate(self.parent) if p < 0]
         self.root = roots[0] if roots else 0
+        if len(self.children[self.root]) <= 1 and len(self.names) > 2:
+            self._reroot(self._centre())  # a tree rooted at an extremity (a tf tree from a hand)
         self.scale = self._longest_path()
+
+    def _centre(self) -> int:
+        """The joint whose farthest joint (in bones) is nearest: on the spine of a body."""
+        best, centre = None, self.root
+        for start in range(len(self.names)):
+            seen, frontier, hops = {start}, [start], 0
+            while frontier:
+                frontier = [n for k in frontier for n in self._neighbours(k) if n not in seen]
+                seen.update(frontier)
+                hops += 1 if frontier else 0
+            if best is None or hops < best:
+                best, centre = hops, start
+        return centre
+
+    def _reroot(self, root: int) -> None:
+        parent = [-1] * len(self.names)
+        seen, stack = {root}, [root]
+        while stack:
+            k = stack.pop()
+            for n in self._neighbours(k):
+                if n not in seen:
+                    seen.add(n)
+                    parent[n] = k
+                    stack.append(n)
+        self.parent, self.root = parent, root
+        self.children = [[] for _ in self.names]
+        for k, p in enumerate(parent):
+            if p >= 0:
+                self.children[p].append(k)
 
     # ---- geometry of the tree
 
@@ -288,31 +323,65 @@ class _Finder:
         disjoint = disjoint[:2]
         if len(disjoint) == 1:
             arms, legs = list(disjoint[0]), []
+            pair = (lengths[id(arms[0])] + lengths[id(arms[1])]) / 2
+            lone = [c for c in chains if id(c) not in used and lengths[id(c)] >= 0.5 * pair]
+            hub = arms[0].hub
+            if arms[1].hub == hub and len(self._neighbours(hub)) < 3:  # two halves of one chain
+                raise NotHuman("no human skeleton found (no two arm chains from a spine: one chain, "
+                               f"{len(self.names)} joints)")
+            if lone:  # a limb without a partner (one arm and two legs): not a body we can read
+                raise NotHuman(f"no human skeleton found (no two arm chains from a spine: the chain to "
+                               f"{self.names[lone[0].joints[-1]]} has no partner)")
         else:
             (a1, b1), (a2, b2) = disjoint
+            # Legs are longer than arms (hip to ankle against clavicle to wrist, path lengths whatever
+            # the pose); pairs are sorted longer first. Only where the two are within 10 % does the
+            # rooting decide: a tree rooted on the spine (BVH at the hips) has the legs' hub nearer.
             d1, d2 = self._depth(a1.hub) + self._depth(b1.hub), self._depth(a2.hub) + self._depth(b2.hub)
-            if d1 == d2:
-                legs, arms = [a1, b1], [a2, b2]  # sorted longer first
-            else:
+            long1, long2 = lengths[id(a1)] + lengths[id(b1)], lengths[id(a2)] + lengths[id(b2)]
+            close = long1 < 1.1 * long2
+            if close and d1 != d2 and self.root in self._path(a1.hub, a2.hub):
                 legs, arms = ([a1, b1], [a2, b2]) if d1 < d2 else ([a2, b2], [a1, b1])
-        arm_hub = max((c.hub for c in arms), key=self._depth)
-        head = self._head_chain(arms, arm_hub)
+            else:
+                legs, arms = [a1, b1], [a2, b2]
+        arm_hub = self._arm_hub(arms, legs)
+        head = self._head_chain(arms, arm_hub, legs)
         return arms, legs, head
 
-    def _head_chain(self, arms: list[_Chain], hub: int) -> _Chain | None:
+    def _arm_hub(self, arms: list[_Chain], legs: list[_Chain]) -> int:
+        """The arms' hub farther from the legs (or from the root without legs) when the two differ."""
+        start = legs[0].hub if legs else self.root
+        return max((c.hub for c in arms), key=lambda h: len(self._path(start, h)))
+
+    def _neighbours(self, k: int) -> list[int]:
+        return self.children[k] + ([self.parent[k]] if self.parent[k] >= 0 else [])
+
+    def _head_chain(self, arms: list[_Chain], hub: int, legs: list[_Chain]) -> _Chain | None:
         """The neck and head: from the arms' hub into its largest other branch (pruned or not: a head
-        is small beside the limbs), on while a joint has one child; a joint branching again (into a
-        jaw, eyes, a head-top site) is the head."""
+        is small beside the limbs; not the spine down to the legs), on while a joint leads on to one
+        joint; a joint branching again (into a jaw, eyes, a head-top site) is the head. The tree may
+        be rooted anywhere (a tf tree rooted at the head walks up its parents)."""
         starts = {c.joints[0] for c in arms}
-        below = self.parent[hub]
-        others = [c for c in self.children[hub] if c not in starts and c != below]
+        down = self._path(hub, legs[0].hub if legs else self.root)
+        spine_side = down[1] if len(down) > 1 else -1
+        others = [k for k in self._neighbours(hub) if k not in starts and k != spine_side]
         if not others:
             return None
-        k = max(others, key=lambda c: self.reach[c] + self._bone(c))
-        joints = [k]
-        while len(self.children[joints[-1]]) == 1:
-            joints.append(self.children[joints[-1]][0])
+        k = max(others, key=lambda c: self._branch_size(c, hub))
+        joints, came = [k], hub
+        while True:
+            onward = [n for n in self._neighbours(joints[-1]) if n != came]
+            if len(onward) != 1:
+                break
+            came = joints[-1]
+            joints.append(onward[0])
         return _Chain(joints, hub)
+
+    def _branch_size(self, k: int, came: int) -> float:
+        """How far the branch entered at ``k`` from ``came`` reaches (its longest path away from ``came``)."""
+        if self.parent[k] == came:
+            return self.reach[k] + self._bone(k)
+        return float(np.linalg.norm(self.rest[k] - self.rest[came])) + self.scale  # towards the root: the rest of the tree
 
     def _on_path(self, a: int, b: int) -> bool:
         return self._below(a, b, inclusive=True) or self._below(b, a, inclusive=True)
