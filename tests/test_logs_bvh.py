@@ -418,3 +418,15 @@ def test_bvh_up_axis_is_the_body_frames_torso_to_neck(tmp_path, head_name):
     np.testing.assert_allclose(rise, [[0, 0, np.hypot(0.375, 0.125)]] * 2, atol=1e-12)
     head = session.positions[:, j["head"]] - session.positions[:, j["torso"]]
     assert (head[:, 0] > 0.05).all()
+
+
+@pytest.mark.parametrize("units_tall, chosen, other", [(23.0, "cmu", "dm"), (40.0, "cmu", "in"), (19.0, "dm", "cmu")])
+def test_bvh_units_when_two_give_a_human_height_the_nearest_1_7_m_wins(tmp_path, units_tall, chosen, other):
+    """23 units is 2.30 m in dm and 1.30 m in cmu (|log(2.30/1.7)| = 0.30 > |log(1.30/1.7)| = 0.27: cmu);
+    40 units 1.02 m in in and 2.26 m in cmu (cmu); 19 units 1.90 m in dm and 1.07 m in cmu (dm)."""
+    path = tmp_path / "actor.bvh"
+    small_clip(path, small_tree(), units_tall / (1.625 / 0.86))
+    session = read_session(path, HERB)
+    metres = {u: units_tall * UNIT_METRES[u] for u in (chosen, other)}
+    assert all(1.0 <= m <= 2.4 for m in metres.values())  # both plausible
+    assert session.metadata["bvh_scale_m"] == repr(UNIT_METRES[chosen])
