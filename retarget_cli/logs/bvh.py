@@ -117,7 +117,9 @@ def read_bvh(path: Path, scale: str | None = None,
     session = Session(
         source=str(path), times_ns=times, joint_names=SKELETON_JOINTS, positions=positions,
         examples=Examples.empty(), skeleton_stream=StreamInfo(TOPIC, SCHEMA, "bvh", frames),
-        metadata={"bvh_scale_m": repr(metres)}, warnings=tuple(notes),
+        metadata={"bvh_scale_m": repr(metres),  # what the clip was read with: unit and joints
+                  "bvh_joints": ", ".join(f"{j}={clip.names[k]}" for j, k in roles.items() if k is not None)},
+        warnings=tuple(notes),
     )
     return session, path.stat().st_size
 
