@@ -27,8 +27,9 @@ from ..fileio import sha256_of_file
 #: commands take ``bvh_scale: Optional[str] = BVH_SCALE`` and pass ``read_options(bvh_scale)``).
 BVH_SCALE = typer.Option(
     None, "--bvh-scale", metavar="M|UNIT",
-    help="BVH sessions: metres per BVH unit (e.g. 0.01) or a unit: m, cm, mm, in, cmu (the CMU database's "
-    "1/0.45 inch). Default: the unit that makes the actor's standing height nearest 1.7 m (said in a note).",
+    help="BVH sessions: metres per BVH unit (e.g. 0.01) or a unit: m, dm, cm, mm, in, ft, cmu (the CMU database's "
+    "1/0.45 inch). Default: among the units making the actor a person of 1.0-2.4 m (height from the feet to the head), "
+    "the one nearest 1.7 m (said in a note).",
     show_default=False)
 
 
@@ -40,11 +41,29 @@ USER = typer.Option(
     "Default: the user present at the examples, facing the sensor and nearest the centre, else tracked longest.")
 
 
-def read_options(bvh_scale: str | None = None, user: int | None = None) -> Any:
-    """The reader options of the shared SESSION options (``logs.formats.ReadOptions``)."""
+#: ``--joint-map FILE.yaml``, declared once for every command that takes SESSION (commands take
+#: ``joint_map: Optional[str] = JOINT_MAP`` and pass ``read_options(bvh_scale, user, joint_map)``).
+JOINT_MAP = typer.Option(
+    None, "--joint-map", metavar="FILE.yaml", show_default=False,
+    help="BVH sessions: which clip joint plays each tracker joint ('joints: {neck: Neck1, left_shoulder: LeftArm, ...}'), "
+    "overriding the structural finder joint by joint; replaces the config's session.joint_map. "
+    "`retarget inspect CLIP --joint-map -` prints one to edit.")
+
+
+def read_options(bvh_scale: str | None = None, user: int | None = None, joint_map: str | None = None) -> Any:
+    """The reader options of the shared SESSION options (``logs.formats.ReadOptions``); ``joint_map``
+    is read here (``logs.joint_map``), so a bad map is refused before the session is read."""
     from ..logs.formats import ReadOptions
 
-    return ReadOptions(bvh_scale=bvh_scale, user=user)
+    mapping = None
+    if joint_map is not None:
+        from ..logs.joint_map import PRINT, read_joint_map
+
+        if joint_map == PRINT:
+            raise RetargetError("--joint-map -: only `retarget inspect CLIP --joint-map -` prints a map; "
+                                "give the other commands a file")
+        mapping = tuple(read_joint_map(joint_map).items())
+    return ReadOptions(bvh_scale=bvh_scale, user=user, joint_map=mapping)
 
 
 def parse_drop(text: str | None) -> tuple[int, ...]:
