@@ -28,6 +28,7 @@ Invariants (shapes, units, frames):
 from __future__ import annotations
 
 import os
+import stat
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
@@ -90,9 +91,9 @@ def _check_urdf(config: RobotConfig) -> UrdfCheck:
     link or joint: the XML parses; link and joint names are present and unique; every joint names
     a defined parent and child link and no link is the child of two joints (a URDF is a tree);
     joint and visual origins have three finite ``xyz`` and ``rpy`` components; visual sizes and mesh
-    scales are finite numbers of the right count (``_check_geometry``); axes have three
-    finite components, non-zero for movable joints; base and end-effector links exist and the
-    chain up from the end effector reaches the base without a cycle; the arm joints are on it, in
+    scales are finite numbers of the right count (``_check_geometry``); axes of joints that move
+    have three finite components, not all zero (a fixed joint has no axis: makers' ``0 0 0`` there
+    is ignored); base and end-effector links exist and the chain up from the end effector reaches the base without a cycle; the arm joints are on it, in
     order, and movable (revolute, continuous or prismatic); their limits are numbers with lower <= upper.
     """
     urdf = config.urdf
@@ -125,7 +126,7 @@ def _check_urdf(config: RobotConfig) -> UrdfCheck:
         parent_joint[child] = name
         _check_origin(joint.find("origin"), where)
         axis = joint.find("axis")
-        if axis is not None:
+        if axis is not None and kind != "fixed":  # a fixed joint has no axis to check (makers write 0 0 0)
             direction = _triple(axis.get("xyz", "1 0 0"), f"{where} <axis xyz>")
             if kind in _MOVABLE and not np.any(direction):
                 raise RetargetError(f"{where} has axis {direction.tolist()}; it needs a non-zero direction")
@@ -346,8 +347,9 @@ class MeshData:
 
     ``vertices`` ``(V, 3)`` float32 metres; ``triangles`` ``(T, 3)`` uint32 vertex indices
     (counter-clockwise seen from outside); ``normals`` ``(V, 3)`` float32 unit vectors or None;
-    ``vertex_colors`` ``(V, 4)`` uint8 RGBA from the file itself (None when it has none);
-    ``source``: the file read.
+    ``vertex_colors`` ``(V, 4)`` uint8 RGBA from the file itself (``part_colors``; None when no part
+    of it has colours), ``vertex_colored`` ``(V,)`` bool: which vertices those colours hold (False:
+    a part without colours of its own, drawn in the URDF's colour); ``source``: the file read.
     """
 
     vertices: np.ndarray
@@ -355,6 +357,7 @@ class MeshData:
     normals: np.ndarray | None
     vertex_colors: np.ndarray | None
     source: Path
+    vertex_colored: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -667,6 +670,8 @@ def _joint_step(joint, parent: int, config: RobotConfig, notes: list[str]) -> _S
         )
     origin = np.eye(4) if joint.origin is None else np.asarray(joint.origin, dtype=float)
     axis = np.array([1.0, 0.0, 0.0]) if joint.axis is None else np.asarray(joint.axis, dtype=float)
+    if joint.type == "fixed":  # a fixed joint has no axis: makers write 0 0 0 there (Kinova, Sawyer)
+        axis = np.array([0.0, 0.0, 1.0])
     # Normalised, as the URDF spec asks. yourdfpy does not normalise prismatic axes (it slides by
     # q * |axis|), so a non-unit prismatic axis is the one place the two disagree.
     norm = np.linalg.norm(axis)
@@ -755,12 +760,21 @@ STAND_IN_MIN_LENGTH = 0.01  # metres
 @dataclass(frozen=True)
 class LoadedVisuals:
     """``visuals``: the robot's visuals with every mesh read (``mesh_data`` set), or, where a mesh file
-    is missing or unreadable, a stand-in primitive (``stand_ins`` names those links); ``warnings``:
-    at most one line per kind of problem (missing, unreadable), for the terminal."""
+    is missing, refused, unreadable or unusable, a stand-in primitive (``stand_ins`` names those
+    links); ``warnings``: at most one line per kind of problem, for the terminal."""
 
     visuals: tuple[Visual, ...]
     warnings: tuple[str, ...]
     stand_ins: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class MeshFile:
+    """Where a URDF ``<mesh filename>`` leads: ``path`` (a regular file inside an allowed folder), or
+    None with ``refused`` saying why a file that exists was not opened (None: nothing found)."""
+
+    path: Path | None
+    refused: str | None = None
 
 
 def package_roots(package_paths: Sequence[str | Path] = ()) -> tuple[Path, ...]:
@@ -770,81 +784,136 @@ def package_roots(package_paths: Sequence[str | Path] = ()) -> tuple[Path, ...]:
     return tuple(roots)
 
 
-def resolve_mesh(filename: str, urdf: Path, roots: Sequence[Path]) -> Path | None:
-    """The file a URDF ``<mesh filename>`` names, or None if none of its candidates exists.
+def allowed_mesh_folders(urdf: Path, roots: Sequence[Path]) -> tuple[Path, ...]:
+    """The folders a mesh may be read from (resolved, symlinks followed): the URDF's own folder, the
+    ROS package the URDF lies in (its nearest parent holding a ``package.xml``, so ``../meshes/`` from
+    ``urdf/`` is found), and the package roots. Nothing else is opened, whatever the URDF names."""
+    here = Path(urdf).resolve().parent
+    folders = [here]
+    package = next((p for p in (here, *here.parents) if (p / "package.xml").is_file()), None)
+    if package is not None:
+        folders.append(package)
+    for root in roots:
+        try:
+            folders.append(Path(root).resolve())
+        except (OSError, RuntimeError):  # a symlink loop: that root allows nothing
+            continue
+    return tuple(dict.fromkeys(folders))
+
+
+def resolve_mesh(filename: str, urdf: Path, roots: Sequence[Path]) -> MeshFile:
+    """The file a URDF ``<mesh filename>`` names, confined to ``allowed_mesh_folders``.
 
     ``package://NAME/REST``: ``ROOT/NAME/REST`` for each root (and ``ROOT/REST`` when the root is
     itself the package folder NAME), then a folder named NAME among the URDF's own parents (a
     package checked out as it is: ``NAME/urdf/robot.urdf`` beside ``NAME/meshes/``).
     ``file:///abs/path`` and absolute paths as they are; a relative path is relative to the URDF.
+    A candidate is taken only if, with ``..`` and symlinks resolved, it lies inside an allowed
+    folder (a package's own folder found above the URDF counts as one) and is a regular file:
+    absolute paths elsewhere, ``..`` escapes, symlinks out and device files are ``refused``.
     """
+    urdf = Path(urdf)
+    allowed = list(allowed_mesh_folders(urdf, roots))
     if filename.startswith("package://"):
         package, _, relative = filename[len("package://"):].partition("/")
         candidates = []
         for root in roots:
-            candidates.append(root / package / relative)
-            if root.name == package:
-                candidates.append(root / relative)
-        candidates += [folder / relative for folder in Path(urdf).resolve().parents if folder.name == package]
+            candidates.append(Path(root) / package / relative)
+            if Path(root).name == package:
+                candidates.append(Path(root) / relative)
+        for folder in urdf.resolve().parents:
+            if folder.name == package:
+                candidates.append(folder / relative)
+                allowed.append(folder)
     elif filename.startswith("file://"):
         candidates = [Path(filename[len("file://"):])]
     else:
         path = Path(filename)
-        candidates = [path if path.is_absolute() else Path(urdf).parent / path]
-    return next((c for c in candidates if c.is_file()), None)
+        candidates = [path if path.is_absolute() else urdf.parent / path]
+    refused = None
+    for candidate in candidates:
+        verdict = _confined(candidate, allowed)
+        if verdict is None:
+            return MeshFile(candidate)
+        if verdict != "missing" and refused is None:
+            refused = verdict
+    return MeshFile(None, refused)
+
+
+def _confined(candidate: Path, allowed: Sequence[Path]) -> str | None:
+    """None if ``candidate`` may be read; ``"missing"`` if nothing is there; else why it is refused."""
+    try:
+        if not os.path.lexists(candidate):
+            return "missing"
+        real = candidate.resolve()
+        mode = os.stat(real).st_mode
+    except (OSError, RuntimeError, ValueError):  # a dangling link, a loop, a NUL in the name
+        return "missing"
+    if not any(real == folder or folder in real.parents for folder in allowed):
+        kind = "a symlink" if candidate.is_symlink() or real != candidate.absolute() else "a path"
+        return f"{kind} outside the URDF's folder, its package and the package roots ({real})"
+    if not stat.S_ISREG(mode):
+        return f"not a regular file ({real})"
+    return None
 
 
 def load_visuals(robot: Robot, package_paths: Sequence[str | Path] = ()) -> LoadedVisuals:
     """Read the robot's mesh visuals (OBJ, STL, DAE, ...) with trimesh; see ``LoadedVisuals``.
 
     A mesh that cannot be found (``package://`` resolved by ``resolve_mesh`` over
-    ``package_roots(package_paths)``) or read is drawn as a stand-in sized from its link's joints
-    (``stand_in``): the run goes on, and the warning says which file, which link and where it looked.
-    Each file is read once, however many links use it.
+    ``package_roots(package_paths)``), is refused (outside the allowed folders, not a regular
+    file), cannot be read, or whose URDF scale makes its vertices overflow, is drawn as a stand-in
+    sized from its link's joints (``stand_in``): the run goes on, and one warning per kind says
+    which file, which link and why. Each file is read once, however many links use it.
     """
     roots = package_roots(package_paths)
     cache: dict[Path, tuple | Exception] = {}
     out: list[Visual] = []
-    missing: list[Visual] = []
-    unreadable: list[tuple[Visual, Path, Exception]] = []
+    problems: dict[str, list[tuple[Visual, str]]] = {"missing": [], "refused": [], "unreadable": [], "unusable": []}
     stand_in_links: set[str] = set()
     for visual in robot.visuals:
         if visual.shape != "mesh" or visual.mesh is None:
             out.append(visual)
             continue
-        path = resolve_mesh(visual.mesh, robot.urdf, roots)
+        found = resolve_mesh(visual.mesh, robot.urdf, roots)
+        path = found.path
         raw = None if path is None else cache.setdefault(path, _read_mesh_or_error(path))
-        if isinstance(raw, tuple):
-            out.append(replace(visual, mesh_data=_placed(raw, visual.origin, np.asarray(visual.size), path)))
+        placed = _placed(raw, visual.origin, np.asarray(visual.size), path) if isinstance(raw, tuple) else None
+        if placed is not None:
+            out.append(replace(visual, mesh_data=placed))
             continue
         if path is None:
-            missing.append(visual)
+            kind, detail = ("refused", found.refused) if found.refused else ("missing", "")
+        elif isinstance(raw, Exception):
+            kind, detail = "unreadable", f"{type(raw).__name__}: {clipped(' '.join(str(raw).split()), 60)}"
         else:
-            unreadable.append((visual, path, raw))  # type: ignore[arg-type]
+            kind, detail = "unusable", f"scale {' '.join(f'{s:g}' for s in visual.size)} makes its vertices overflow"
+        problems[kind].append((visual, detail))
         if visual.link not in stand_in_links:  # one stand-in per link, however many meshes it lacks
             stand_in_links.add(visual.link)
             out.append(stand_in(robot, visual))
-    warnings = []
-    if missing:
-        files = dict.fromkeys(str(v.mesh) for v in missing)
-        first = next(iter(files))
-        links = ", ".join(dict.fromkeys(v.link for v in missing if v.mesh == first))
-        looked = ", ".join(str(r) for r in roots) or "no --package-path or ROS_PACKAGE_PATH given"
-        more = f" and {len(files) - 1} more" if len(files) > 1 else ""
-        warnings.append(
-            f"{robot.urdf}: {len(files)} mesh file(s) not found, drawn as stand-in shapes: {first!r} "
-            f"(link {links}){more}; package:// looked in: {looked} (add --package-path DIR or ROS_PACKAGE_PATH)"
-        )
-    if unreadable:
-        paths = dict.fromkeys(path for _, path, _ in unreadable)
-        _, path, exc = unreadable[0]
-        links = ", ".join(dict.fromkeys(v.link for v, p, _ in unreadable if p == path))
-        more = f" and {len(paths) - 1} more" if len(paths) > 1 else ""
-        warnings.append(
-            f"{robot.urdf}: {len(paths)} mesh file(s) could not be read, drawn as stand-in shapes: {path} "
-            f"(link {links}: {type(exc).__name__}: {clipped(' '.join(str(exc).split()), 60)}){more}"
-        )
+    warnings = [_mesh_warning(robot.urdf, kind, items, roots) for kind, items in problems.items() if items]
     return LoadedVisuals(tuple(out), tuple(warnings), tuple(sorted(stand_in_links)))
+
+
+def _mesh_warning(urdf: Path, kind: str, items: list[tuple[Visual, str]], roots: Sequence[Path]) -> str:
+    """One line for every mesh visual with the same kind of problem: the count, the first file,
+    its links and why; for missing files, where package:// looked."""
+    files = dict.fromkeys(clipped(str(v.mesh), 200) for v, _ in items)
+    first_visual, detail = items[0]
+    first = clipped(str(first_visual.mesh), 200)
+    links = ", ".join(dict.fromkeys(v.link for v, _ in items if clipped(str(v.mesh), 200) == first))
+    more = f" and {len(files) - 1} more" if len(files) > 1 else ""
+    what = {"missing": "not found", "refused": "refused (not opened)", "unreadable": "could not be read",
+            "unusable": "not drawn"}[kind]
+    line = f"{urdf}: {len(files)} mesh file(s) {what}, drawn as stand-in shapes: {first!r} (link {links}"
+    line += f": {detail}){more}" if detail else f"){more}"
+    if kind == "missing":
+        looked = ", ".join(str(r) for r in roots) or "no --package-path or ROS_PACKAGE_PATH given"
+        line += f"; package:// looked in: {looked} (add --package-path DIR or ROS_PACKAGE_PATH)"
+    elif kind == "refused":
+        line += "; meshes are read only inside the URDF's folder, its package and --package-path folders"
+    return line
 
 
 def stand_in(robot: Robot, visual: Visual) -> Visual:
@@ -869,40 +938,134 @@ def stand_in(robot: Robot, visual: Visual) -> Visual:
 
 
 def _read_mesh_or_error(path: Path) -> tuple | Exception:
-    """``(vertices (V, 3), triangles (T, 3), normals (V, 3), colours (V, 4) uint8 or None)`` in metres,
-    in the mesh file's own frame; or the exception that reading raised (reported, not fatal)."""
+    """``(vertices (V, 3), triangles (T, 3), normals (V, 3), colours (V, 4) uint8 or None, coloured
+    (V,) bool or None)`` in metres, in the mesh file's own frame; or the exception that reading
+    raised (reported, not fatal). Each part of the file (a COLLADA node, an OBJ group) is placed by
+    its scene transform and coloured by ``part_colors``; parts without colours of their own have
+    ``coloured`` False (they take the URDF's colour when drawn)."""
     import trimesh  # with yourdfpy already imported by load_robot; pycollada for .dae
 
     try:
         scene = trimesh.load(str(path), force="scene")
         if scene.units not in (None, "meters", "meter", "m"):
             scene = scene.convert_units("meters")  # COLLADA <unit meter="0.001">
-        mesh = scene.to_geometry()
-        if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+        parts = [g for g in scene.dump(concatenate=False) if isinstance(g, trimesh.Trimesh) and len(g.faces)]
+        if not parts:
             raise ValueError("no triangles in the file")
-        vertices = np.asarray(mesh.vertices, dtype=float)
-        if not np.isfinite(vertices).all():
+        vertices, triangles, normals, colors = [], [], [], []
+        offset = 0
+        for part in parts:
+            v, f, c = part_colors(part)
+            vertices.append(v)
+            triangles.append(f + offset)
+            normals.append(_vertex_normals(v, f, part))
+            colors.append(c)
+            offset += len(v)
+        vertices_all = np.concatenate(vertices).astype(float)
+        if not np.isfinite(vertices_all).all():
             raise ValueError("vertices are not finite")
-        visual = mesh.visual
-        if visual.kind == "texture":
-            visual = visual.to_color()
-        colors = np.asarray(visual.vertex_colors, dtype=np.uint8) if visual.kind in ("vertex", "face") else None
-        return vertices, np.asarray(mesh.faces, dtype=np.uint32), np.asarray(mesh.vertex_normals, dtype=float), colors
+        coloured = np.concatenate([np.full(len(v), c is not None) for v, c in zip(vertices, colors)])
+        rgba = None
+        if coloured.any():
+            rgba = np.concatenate([np.zeros((len(v), 4), np.uint8) if c is None else c for v, c in zip(vertices, colors)])
+        return (vertices_all, np.concatenate(triangles).astype(np.uint32), np.concatenate(normals), rgba,
+                None if rgba is None else coloured)
     except Exception as exc:  # trimesh and pycollada raise many types for damaged files
         return exc
 
 
-def _placed(raw: tuple, origin: np.ndarray, scale: np.ndarray, path: Path) -> MeshData:
-    """Mesh-file coordinates into the link frame: ``origin @ diag(scale) @ v`` (normals by the inverse transpose)."""
-    vertices, triangles, normals, colors = raw
+def _vertex_normals(vertices: np.ndarray, faces: np.ndarray, part) -> np.ndarray:
+    """The part's vertex normals; recomputed when ``part_colors`` split its vertices per face."""
+    if len(vertices) == len(part.vertices):
+        return np.asarray(part.vertex_normals, dtype=float)
+    import trimesh
+
+    return np.asarray(trimesh.Trimesh(vertices, faces, process=False).vertex_normals, dtype=float)
+
+
+def part_colors(part) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """``(vertices (V, 3), faces (T, 3), colours (V, 4) uint8 or None)`` of one trimesh part: the one
+    place that turns every shape of trimesh's visuals into per-vertex RGBA.
+
+    - ``ColorVisuals`` with per-vertex colours: as they are; one RGBA for the whole part (what
+      trimesh returns for a single colour, shape ``(4,)``): repeated on every vertex.
+    - ``ColorVisuals`` with per-face colours: one colour on every face, repeated on every vertex;
+      faces of different colours get vertices of their own (one per corner), so no colour bleeds
+      into a neighbouring face.
+    - ``TextureVisuals`` (COLLADA and OBJ materials; franka_description's DAE visuals): reduced to one
+      colour, the material's colour (PBR ``baseColorFactor``, simple ``diffuse``) times the mean
+      colour of its texture image if it has one.
+    - Nothing defined (an STL, an OBJ without a material, a DAE triangle set with no material):
+      None, so the URDF's ``<material>`` colours it, as RViz does.
+    """
+    vertices = np.asarray(part.vertices, dtype=float)
+    faces = np.asarray(part.faces, dtype=np.int64)
+    visual = part.visual
+    kind = getattr(visual, "kind", None)
+    if kind == "texture":
+        color = _material_color(getattr(visual, "material", None))
+        return vertices, faces, None if color is None else np.tile(color, (len(vertices), 1))
+    if kind == "face":
+        face_colors = _rgba_rows(visual.face_colors, len(faces))
+        if face_colors is None:
+            return vertices, faces, None
+        if (face_colors == face_colors[:1]).all():
+            return vertices, faces, np.tile(face_colors[0], (len(vertices), 1))
+        corners = np.arange(faces.size).reshape(faces.shape)
+        return vertices[faces.reshape(-1)], corners, np.repeat(face_colors, 3, axis=0)
+    if kind == "vertex":
+        return vertices, faces, _rgba_rows(visual.vertex_colors, len(vertices))
+    return vertices, faces, None
+
+
+def _rgba_rows(colors, count: int) -> np.ndarray | None:
+    """``(count, 4)`` uint8 RGBA from what trimesh holds: ``(4,)``/``(3,)`` one colour, or rows of 3 or 4."""
+    array = np.asarray(colors)
+    if array.ndim == 1 and array.shape[0] in (3, 4):
+        array = array[None, :]
+    if array.ndim != 2 or array.shape[1] not in (3, 4) or len(array) not in (1, count):
+        return None
+    if array.shape[1] == 3:
+        array = np.concatenate([array, np.full((len(array), 1), 255, dtype=array.dtype)], axis=1)
+    return np.ascontiguousarray(np.broadcast_to(array.astype(np.uint8), (count, 4)))
+
+
+def _material_color(material) -> np.ndarray | None:
+    """One RGBA (uint8) for a trimesh material: its colour times its texture image's mean colour."""
+    if material is None:
+        return None
+    factor = getattr(material, "baseColorFactor", None)
+    image = getattr(material, "baseColorTexture", None)
+    if factor is None and image is None:  # a SimpleMaterial (OBJ .mtl): diffuse and image
+        factor, image = getattr(material, "diffuse", None), getattr(material, "image", None)
+    if factor is None and image is None:
+        return None
+    color = np.full(4, 255.0) if factor is None else np.asarray(_rgba_rows(factor, 1)[0], dtype=float)
+    if image is not None:
+        try:
+            pixels = np.asarray(image.convert("RGBA"), dtype=float).reshape(-1, 4)
+            color = color * pixels.mean(axis=0) / 255.0
+        except Exception:  # an image PIL cannot convert: the material colour alone
+            pass
+    return np.clip(np.round(color), 0, 255).astype(np.uint8)
+
+
+def _placed(raw: tuple, origin: np.ndarray, scale: np.ndarray, path: Path) -> MeshData | None:
+    """Mesh-file coordinates into the link frame: ``origin @ diag(scale) @ v`` (normals by the inverse
+    transpose). None if the result is not finite in float32 (a finite scale such as 1e308 that
+    overflows the vertices): nothing non-finite reaches a recording."""
+    vertices, triangles, normals, colors, coloured = raw
     R, t = origin[:3, :3], origin[:3, 3]
-    placed = (vertices * scale) @ R.T + t
-    turned = (normals / np.where(scale == 0, 1.0, scale)) @ R.T
-    turned /= np.maximum(np.linalg.norm(turned, axis=1, keepdims=True), 1e-12)
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        placed = ((vertices * scale) @ R.T + t).astype(np.float32)
+        turned = (normals / np.where(scale == 0, 1.0, scale)) @ R.T
+        turned /= np.maximum(np.linalg.norm(turned, axis=1, keepdims=True), 1e-12)
+        turned = turned.astype(np.float32)
+    if not (np.isfinite(placed).all() and np.isfinite(turned).all()):
+        return None
     if np.prod(scale) < 0:  # a mirroring scale turns the triangles inside out: restore their winding
         triangles = triangles[:, ::-1]
-    return MeshData(placed.astype(np.float32), np.ascontiguousarray(triangles), turned.astype(np.float32),
-                    colors, path)
+    return MeshData(placed, np.ascontiguousarray(triangles), turned, colors, path, coloured)
 
 
 def _with_body_frame(robot: Robot, config: RobotConfig) -> Robot:

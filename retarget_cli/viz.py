@@ -387,9 +387,10 @@ def geometry_archetypes(parts: Sequence[Geometry], color: tuple[int, int, int, i
 def mesh_archetype(parts: Sequence[Geometry], color: tuple[int, int, int, int], ghost: bool) -> Any:
     """One ``Mesh3D`` holding all of a link's meshes (one entity holds one mesh), link frame.
 
-    Colour: a ghost is its track's colour; otherwise the URDF's colour of each part, else the
-    mesh file's own vertex colours, else the track's colour. One colour for the whole link goes
-    in ``albedo_factor``; several become vertex colours.
+    Colour: a ghost is its track's colour; otherwise, as RViz draws a URDF, the mesh file's own
+    colours (``robot.part_colors``: per vertex, per face, one per part or a material's), and
+    where a part of the file has none, the URDF's colour of the visual, else the track's colour.
+    One colour for the whole link goes in ``albedo_factor``; several become vertex colours.
     """
     offsets = np.cumsum([0] + [len(g.mesh.vertices) for g in parts])
     vertices = np.concatenate([g.mesh.vertices for g in parts])
@@ -398,10 +399,13 @@ def mesh_archetype(parts: Sequence[Geometry], color: tuple[int, int, int, int], 
 
     def part_colors(g: Geometry) -> np.ndarray:
         count = len(g.mesh.vertices)
-        if not ghost and g.color is None and g.mesh.vertex_colors is not None:
-            return np.asarray(g.mesh.vertex_colors, dtype=np.uint8)
-        rgba = color if ghost or g.color is None else g.color
-        return np.broadcast_to(np.asarray(rgba, dtype=np.uint8), (count, 4))
+        fallback = np.broadcast_to(np.asarray(color if ghost or g.color is None else g.color, dtype=np.uint8), (count, 4))
+        own = None if ghost else getattr(g.mesh, "vertex_colors", None)
+        if own is None:
+            return fallback
+        colored = getattr(g.mesh, "vertex_colored", None)
+        own = np.asarray(own, dtype=np.uint8).reshape(count, 4)
+        return own if colored is None else np.where(np.asarray(colored)[:, None], own, fallback)
 
     per_vertex = np.concatenate([part_colors(g) for g in parts])
     if np.all(per_vertex == per_vertex[:1]):

@@ -129,7 +129,7 @@ def test_placed_normals_and_winding_agree_with_the_placed_triangle(scale):
     origin = np.eye(4)
     origin[:3, :3] = Rotation.from_euler("xyz", [0.3, -0.2, 0.7]).as_matrix()
     origin[:3, 3] = [0.1, 0.2, 0.3]
-    raw = (corners, np.arange(12, dtype=np.uint32).reshape(4, 3), np.repeat(face_normals, 3, axis=0), None)
+    raw = (corners, np.arange(12, dtype=np.uint32).reshape(4, 3), np.repeat(face_normals, 3, axis=0), None, None)
     mesh = _placed(raw, origin, np.asarray(scale), Path("t.stl"))
     p = mesh.vertices.astype(float)[mesh.triangles.astype(int)]  # (4, 3 corners, 3)
     expected = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
@@ -148,14 +148,15 @@ def test_package_urls_resolve_from_package_paths_then_ros_package_path(tmp_path,
     name = "package://mesh_robot/meshes/base.stl"
     target = tmp_path / "share" / "mesh_robot" / "meshes" / "base.stl"
     monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
-    assert resolve_mesh(name, lone, []) is None
-    assert resolve_mesh(name, lone, [tmp_path / "share"]) == target
-    assert resolve_mesh(name, lone, [tmp_path / "share" / "mesh_robot"]) == target
-    assert resolve_mesh("../share/mesh_robot/meshes/base.stl", lone, []).resolve() == target
+    assert resolve_mesh(name, lone, []).path is None
+    assert resolve_mesh(name, lone, [tmp_path / "share"]).path == target
+    assert resolve_mesh(name, lone, [tmp_path / "share" / "mesh_robot"]).path == target
+    # a relative path leaving the URDF's folder is read only inside a package root (see the confinement tests)
+    assert resolve_mesh("../share/mesh_robot/meshes/base.stl", lone, [tmp_path / "share"]).path.resolve() == target
     monkeypatch.setenv("ROS_PACKAGE_PATH", f"{tmp_path / 'nothing'}:{tmp_path / 'share'}")
     from retarget_cli.robot import package_roots
 
-    assert resolve_mesh(name, lone, package_roots()) == target
+    assert resolve_mesh(name, lone, package_roots()).path == target
 
 
 # ----------------------------------------------------------------------------- replay recording
@@ -291,7 +292,7 @@ def test_compare_kernels_finds_the_meshes_through_package_path(tmp_path, monkeyp
     from retarget_cli.robot import package_roots
 
     # without --package-path nothing resolves (no ROS_PACKAGE_PATH, no folder named mesh_robot above the URDF)
-    assert resolve_mesh("package://mesh_robot/meshes/base.stl", lone / "robot.urdf", package_roots()) is None
+    assert resolve_mesh("package://mesh_robot/meshes/base.stl", lone / "robot.urdf", package_roots()).path is None
     out = tmp_path / "compare.rrd"
     code, _, err = _run(monkeypatch, capsys, "compare-kernels", session, "--config", lone / "robot.yaml", "--examples",
                         examples, "--widths", "4", "--curvature", "2", "--out", out, "--package-path", tmp_path / "share")

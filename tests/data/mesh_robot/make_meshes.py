@@ -28,7 +28,10 @@ def main() -> None:
     ids = dict.fromkeys(re.findall(r"\b[0-9a-f]{32}\b", dae))  # pycollada's random uuid4 ids, in order
     for k, token in enumerate(ids):
         dae = dae.replace(token, f"id{k}")
-    assert 'meter="0.001"' in dae
+    # no material: the URDF colours this file (two links, two colours), as RViz colours a DAE triangle
+    # set that binds none (a bound material, even trimesh's black default, would be the file's own)
+    dae = re.sub(r"\s*<bind_material>.*?</bind_material>", "", dae, flags=re.S).replace(' material="material0"', "")
+    assert 'meter="0.001"' in dae and "bind_material" not in dae
     (MESHES / "shoulder.dae").write_text(dae)
     (MESHES / "forearm.stl").write_bytes(trimesh.exchange.stl.export_stl(trimesh.creation.box(extents=(0.06, 0.04, 0.15))))
 
