@@ -11,6 +11,8 @@ Guarantees of a loaded ``RobotConfig``:
   (x forward, y left, z up) to the robot's DH frame 0 (CONVENTIONS section 3).
 - every prior: ``matrix`` ``(n, 4)`` over ``OPERATOR_ANGLES`` and ``bias`` ``(n,)`` radians.
 - kernel defaults validated (positive widths/curvature, learning rate in (0, 1], ...).
+- ``urdf``: an existing file, a URDF or a xacro (``is_xacro_file``; ``robot.urdf_text`` expands it
+  with ``xacro_args``, text values by name).
 """
 
 from __future__ import annotations
@@ -100,6 +102,9 @@ class RobotConfig:
     kernel: KernelDefaults
     max_joint_speed: float  # rad/s; replay reports faster jumps between frames
     session: SessionDefaults = field(default_factory=SessionDefaults)
+    #: ``(NAME, VALUE)`` pairs, sorted by name, for a xacro ``urdf``: the config's ``xacro_args`` with
+    #: the command's ``--xacro-arg NAME:=VALUE`` over them (``robot.urdf_text`` expands with them).
+    xacro_args: tuple[tuple[str, str], ...] = ()
 
     def prior(self, name: str) -> PriorSpec:
         if name not in self.priors:
@@ -203,6 +208,12 @@ def find_config(name_or_path: str | Path) -> Path:
     for path in tried:
         if path.is_file():
             return path.resolve()
+    kind = robot_description_kind(candidate) if candidate.suffix not in (".yaml", ".yml") and candidate.is_file() else None
+    if kind is not None:
+        raise RetargetError(
+            f"config {short_repr(text)} is a {'xacro' if kind == 'xacro' else 'URDF'} robot description, not a robot "
+            "config: write a YAML naming it ('urdf: <path>', base_link, end_effector_link, arm_joints, operator, "
+            "priors; see configs/herb.yaml) and pass that")
     looks_like_path = "/" in text or os.sep in text or candidate.suffix in (".yaml", ".yml")
     if not looks_like_path:
         for folder in config_search_path():
@@ -267,13 +278,65 @@ def logged_config(robot: str | None, metadata: dict[str, str]) -> tuple["RobotCo
 
 
 def load_robot_config(name_or_path: str | Path = DEFAULT_CONFIG) -> RobotConfig:
-    """Load, merge (``extends``) and validate a robot config."""
+    """Load, merge (``extends``) and validate a robot config (with the running command's
+    ``--xacro-arg`` values over its ``xacro_args``, see ``use_command_xacro_args``)."""
     try:
         path = find_config(name_or_path)
     except (OSError, ValueError) as exc:  # a name too long for the file system, a NUL in it
         raise RetargetError(f"config {short_repr(str(name_or_path))} cannot be looked up ({getattr(exc, 'strerror', None) or exc})") from None
     raw = _load_merged(path, seen=())
     return _validate(raw, path)
+
+
+# ----------------------------------------------------------------------------- robot description files
+
+#: ``--xacro-arg`` values of the running command: set once as the command line is parsed (by the
+#: option's callback, ``commands.common.XACRO_ARG``, which every command that takes ``--config``
+#: declares and which resets them when not given), read by every ``load_robot_config`` of that
+#: command, so that each robot config a command loads, however deep, expands its xacro the same way.
+_COMMAND_XACRO_ARGS: dict[str, str] = {}
+
+
+def use_command_xacro_args(values: list[str] | tuple[str, ...] | None) -> dict[str, str]:
+    """Parse ``NAME:=VALUE`` texts (``--xacro-arg``, repeatable; the last of a name wins) and make
+    them the running command's; a text without ``:=`` or a name is a one-line error."""
+    parsed: dict[str, str] = {}
+    for text in values or ():
+        name, sep, value = str(text).partition(":=")
+        if not sep or not name.strip() or any(c.isspace() for c in name.strip()):
+            raise RetargetError(f"--xacro-arg {short_repr(text)}: give NAME:=VALUE, e.g. --xacro-arg hand:=false")
+        parsed[name.strip()] = value
+    _COMMAND_XACRO_ARGS.clear()
+    _COMMAND_XACRO_ARGS.update(parsed)
+    return parsed
+
+
+#: How much of a file ``robot_description_kind`` reads to recognise it.
+_SNIFF_BYTES = 65536
+
+
+def is_xacro_file(path: str | Path) -> bool:
+    """A xacro robot description: named ``*.xacro``, or XML declaring the xacro namespace
+    (``xmlns:xacro``, some makers ship ``.urdf`` files that still need xacro)."""
+    return robot_description_kind(path) == "xacro"
+
+
+def robot_description_kind(path: str | Path) -> str | None:
+    """``"xacro"``, ``"urdf"`` or None (neither, or unreadable), from the name and the file's
+    first bytes, without parsing it; for messages that name what a user passed (a URDF given
+    as a robot config, or as a session)."""
+    path = Path(path)
+    try:
+        with open(path, "rb") as handle:
+            head = handle.read(_SNIFF_BYTES)
+    except (OSError, ValueError):
+        return None
+    if path.suffix.lower() == ".xacro" or b"xmlns:xacro" in head:
+        return "xacro"
+    text = head.lstrip(b"\xef\xbb\xbf \t\r\n")
+    if text.startswith(b"<") and b"<robot" in head:
+        return "urdf"
+    return None
 
 
 def _read_yaml(path: Path) -> dict[str, Any]:
@@ -322,7 +385,7 @@ def _deep_merge(base: dict[str, Any], override: dict[str, Any]) -> dict[str, Any
 
 _TOP_KEYS = {
     "schema_version", "name", "description", "urdf", "base_link", "end_effector_link",
-    "arm_joints", "operator", "priors", "default_prior", "kernel", "limits", "session", "_dir",
+    "arm_joints", "operator", "priors", "default_prior", "kernel", "limits", "session", "xacro_args", "_dir",
 }
 
 
@@ -349,6 +412,7 @@ def _validate(raw: dict[str, Any], path: Path) -> RobotConfig:
         raise RetargetError(f"{where}: 'urdf' {short_repr(raw['urdf'])} cannot be looked up ({exc.strerror})") from None
     if not urdf_exists:
         raise RetargetError(f"{where}: 'urdf' file {urdf} does not exist")
+    xacro_args = _validate_xacro_args(raw.get("xacro_args", {}) or {}, where)
     base_rotation, angle_offsets, arm = _validate_operator(raw["operator"], where)
     priors = _validate_priors(raw["priors"], tuple(joints), where)
     default_prior = raw.get("default_prior", "natural")
@@ -374,7 +438,27 @@ def _validate(raw: dict[str, Any], path: Path) -> RobotConfig:
         kernel=_validate_kernel(raw.get("kernel", {}) or {}, where),
         max_joint_speed=max_speed,
         session=_validate_session(raw.get("session", {}) or {}, where),
+        xacro_args=tuple(sorted({**xacro_args, **_COMMAND_XACRO_ARGS}.items())),
     )
+
+
+def _validate_xacro_args(args: Any, where: str) -> dict[str, str]:
+    """``xacro_args: {NAME: VALUE}``: the xacro's ``<xacro:arg>`` values (text, numbers or booleans,
+    booleans written as xacro spells them, ``true``/``false``)."""
+    if not isinstance(args, dict):
+        raise RetargetError(f"{where}: 'xacro_args' must map xacro argument names to values")
+    out = {}
+    for name, value in args.items():
+        if not isinstance(name, str) or not name or any(c.isspace() for c in name):
+            raise RetargetError(f"{where}: 'xacro_args' has a name that is not one word: {short_repr(name)}")
+        if isinstance(value, bool):
+            value = "true" if value else "false"
+        elif value is None:
+            value = ""
+        elif not isinstance(value, (str, int, float)):
+            raise RetargetError(f"{where}: 'xacro_args.{name}' must be text or a number, got {short_repr(value)}")
+        out[name] = str(value)
+    return out
 
 
 def _reject_unknown(mapping: Any, allowed: set[str], where: str, prefix: str) -> None:

@@ -27,6 +27,7 @@ Invariants (shapes, units, frames):
 
 from __future__ import annotations
 
+import io
 import os
 import stat
 import xml.etree.ElementTree as ET
@@ -63,11 +64,12 @@ def check_urdf(config: RobotConfig) -> UrdfCheck:
     several places (limits, arm angles, the audit, ``load_robot``); the file is parsed once. The
     key holds the file's modification time and size, so an edited URDF is checked again."""
     try:
-        stat = os.stat(config.urdf)
+        status = os.stat(config.urdf)
     except OSError as exc:
         raise RetargetError(f"{config.urdf}: URDF does not parse ({exc.strerror})") from None
-    check = _cached_check(config, (str(config.urdf), stat.st_mtime_ns, stat.st_size, str(config.path),
-                                   config.base_link, config.end_effector_link, tuple(config.arm_joints)))
+    check = _cached_check(config, (str(config.urdf), status.st_mtime_ns, status.st_size, str(config.path),
+                                   config.base_link, config.end_effector_link, tuple(config.arm_joints),
+                                   config.xacro_args))
     return UrdfCheck(limits=check.limits.copy(), chain=check.chain)
 
 
@@ -97,7 +99,7 @@ def _check_urdf(config: RobotConfig) -> UrdfCheck:
     order, and movable (revolute, continuous or prismatic); their limits are numbers with lower <= upper.
     """
     urdf = config.urdf
-    root = _strict_xml(urdf)
+    root = _strict_xml(urdf, urdf_text(config))
     links = _named_elements(root, "link", urdf)
     joints = _named_elements(root, "joint", urdf)
     for name, link in links.items():
@@ -269,15 +271,94 @@ def _check_arm_on_chain(config: RobotConfig, chain: list[str], kinds: dict[str, 
         )
 
 
-def _strict_xml(urdf: Path) -> ET.Element:
+def _strict_xml(urdf: Path, text: bytes) -> ET.Element:
     """The URDF's XML root; malformed XML is a user error (yourdfpy would silently recover from it)."""
     try:
-        root = ET.parse(urdf).getroot()
-    except (OSError, ET.ParseError) as exc:
+        root = ET.fromstring(text)
+    except ET.ParseError as exc:
         raise RetargetError(f"{urdf}: URDF does not parse ({exc})") from exc
     if root.tag != "robot":
         raise RetargetError(f"{urdf}: URDF does not parse (root element is <{root.tag}>, not <robot>)")
+    if root.find("link") is None:
+        raise RetargetError(f"{urdf}: the URDF defines no <link> (a robot description names its links at the top level)")
     return root
+
+
+# ----------------------------------------------------------------------------- xacro
+
+
+def urdf_text(config: RobotConfig) -> bytes:
+    """The URDF's XML: the file as it is, or, for a xacro (``config.is_xacro_file``), its expansion
+    by the ``xacro`` package with ``config.xacro_args`` (``NAME:=VALUE``). Expanded once per file
+    state and arguments in a process. A xacro that cannot be expanded (xacro missing, an include
+    not found, a bad argument) is a one-line error that says how to expand it by hand."""
+    from .config import is_xacro_file
+
+    urdf = config.urdf
+    try:
+        if not is_xacro_file(urdf):
+            return Path(urdf).read_bytes()
+        status = os.stat(urdf)
+    except OSError as exc:
+        raise RetargetError(f"{urdf}: URDF does not parse ({exc.strerror})") from None
+    key = (str(urdf), status.st_mtime_ns, status.st_size, config.xacro_args)
+    if key not in _EXPANDED:
+        if len(_EXPANDED) > 16:
+            _EXPANDED.clear()
+        _EXPANDED[key] = _expand_xacro(Path(urdf), dict(config.xacro_args))
+    return _EXPANDED[key]
+
+
+_EXPANDED: dict[tuple, bytes] = {}
+
+
+def _expand_xacro(path: Path, args: dict[str, str]) -> bytes:
+    """``xacro PATH NAME:=VALUE ...`` in process. ``$(find NAME)`` is the folder named NAME among the
+    xacro's parents, else ``NAME`` inside a ``ROS_PACKAGE_PATH`` folder (no ROS install needed).
+    What xacro prints is captured: its message is the error's text."""
+    import contextlib
+    import io
+
+    shown = " ".join(f"{k}:={v}" for k, v in args.items())
+    by_hand = f"expand it with `xacro {path}{' ' + shown if shown else ''} > robot.urdf` and name robot.urdf in the config"
+    try:
+        import xacro
+        import xacro.substitution_args as substitution
+    except ImportError:
+        raise RetargetError(f"{path}: is a xacro file and the xacro package is not installed "
+                            f"(pip install xacro); or {by_hand}") from None
+    captured = io.StringIO()
+    saved = substitution._eval_find, substitution._eval_dict.get("find")
+    finder = _package_finder(path)
+    substitution._eval_find = substitution._eval_dict["find"] = finder  # xacro has no hook for $(find)
+    try:
+        with contextlib.redirect_stdout(captured), contextlib.redirect_stderr(captured):
+            document = xacro.process_file(str(path), mappings=dict(args))
+        return document.toxml(encoding="utf-8")
+    except Exception as exc:  # xacro raises XacroException, ArgException, NameError, IOError, ...
+        said = " ".join((str(exc) or captured.getvalue() or type(exc).__name__).split())
+        raise RetargetError(f"{path}: xacro could not expand it ({clipped(said, 200)}); pass --xacro-arg NAME:=VALUE "
+                            f"for its arguments, or {by_hand}") from None
+    finally:
+        substitution._eval_find, substitution._eval_dict["find"] = saved
+
+
+def _package_finder(path: Path):
+    """``$(find NAME)`` for xacro: a parent folder of ``path`` named NAME, else ``ROOT/NAME`` for a
+    ``ROS_PACKAGE_PATH`` folder ROOT; unknown packages are an error naming them."""
+
+    def find(package: str) -> str:
+        for folder in Path(path).resolve().parents:
+            if folder.name == package:
+                return str(folder)
+        for root in package_roots():
+            if (root / package).is_dir():
+                return str((root / package).resolve())
+            if root.name == package and root.is_dir():
+                return str(root.resolve())
+        raise ValueError(f"$(find {package}): no folder named {package} above the xacro or in ROS_PACKAGE_PATH")
+
+    return find
 
 
 def _limit_pair(kind: str, bounds: tuple[object, object] | None, where: str) -> tuple[float, float]:
@@ -617,7 +698,7 @@ def load_robot(config: RobotConfig) -> Robot:
     try:
         # load_meshes=False: URDFs that reference meshes (package://...) load without the files.
         model = yourdfpy.URDF.load(
-            str(config.urdf), load_meshes=False, build_scene_graph=False, build_collision_scene_graph=False
+            io.BytesIO(urdf_text(config)), load_meshes=False, build_scene_graph=False, build_collision_scene_graph=False
         ).robot
     except Exception as exc:  # yourdfpy raises lxml, ValueError, KeyError, ... for malformed files
         raise RetargetError(f"{config.urdf}: URDF does not parse ({type(exc).__name__}: {exc})") from exc

@@ -6,7 +6,7 @@ Its inputs come from ``commands.common.load_inputs``, which ``compare-kernels`` 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
+from typing import Optional, List
 
 import numpy as np
 import typer
@@ -17,6 +17,7 @@ from ..console import console, emit_json, print_table
 from ..errors import RetargetError
 from .paths import bundled_sample_fallback
 from .common import BVH_SCALE, USER, examples_option, examples_provenance, load_inputs, read_options, strict_option
+from .common import XACRO_ARG
 
 _T = AuditThresholds()
 #: Shown after the options by ``retarget audit --help`` (defaults from ``AuditThresholds``).
@@ -91,6 +92,7 @@ def run(
     bvh_scale: Optional[str] = BVH_SCALE,
     user: Optional[int] = USER,
     strict: bool = strict_option(),
+    xacro_arg: Optional[List[str]] = XACRO_ARG,
 ) -> None:
     """Check each example as it would be taken and print the flags with reasons and numbers."""
     from ..retargeter import TrainingSettings

@@ -5,7 +5,8 @@ robot the log names, else ``herb``) and reads the log with that config's session
 ``load_inputs`` goes on to the arrays that ``audit`` and ``compare-kernels`` analyse (limits, arm
 angles, examples, prior, intended poses); ``parse_drop`` is the one parser of ``--drop``;
 ``examples_option`` the one declaration of ``--examples FILE.yaml`` (``logs.examples_file``),
-``package_path_option`` of ``--package-path DIR`` and ``strict_option`` of ``--strict``.
+``package_path_option`` of ``--package-path DIR``, ``XACRO_ARG`` of ``--xacro-arg NAME:=VALUE`` and
+``strict_option`` of ``--strict``.
 Heavy modules are imported inside the functions so that ``retarget --help`` stays fast.
 """
 
@@ -99,6 +100,23 @@ def no_examples_error(session: Path, log: Any, purpose: str) -> RetargetError:
         where = ("no example topic: /retarget/examples, a joint-state topic named '*example*' or session.example_topic; "
                  "or give examples after the fact with --examples FILE.yaml")
     return RetargetError(f"{session}: the session has no examples {purpose} ({where})")
+
+
+def _use_xacro_args(values: list[str] | None) -> list[str] | None:
+    from ..config import use_command_xacro_args
+
+    use_command_xacro_args(values)
+    return values
+
+
+#: ``--xacro-arg NAME:=VALUE`` (repeatable), declared once for every command that takes ``--config``
+#: (commands take ``xacro_arg: Optional[List[str]] = XACRO_ARG``). Its callback hands the values to
+#: ``config.use_command_xacro_args`` as the command line is parsed (and resets them when the option
+#: is not given), so every robot config the command loads expands its xacro ``urdf`` with them.
+XACRO_ARG = typer.Option(
+    None, "--xacro-arg", metavar="NAME:=VALUE", callback=_use_xacro_args, show_default=False,
+    help="An argument of the robot's xacro file (a config whose 'urdf' is a .xacro), as `xacro` takes it, e.g. "
+    "hand:=false; repeatable; over the config's own 'xacro_args'.")
 
 
 PACKAGE_PATH_HELP = ("Folder in which to find package://NAME/... meshes of the URDF (NAME/ inside it, or the package "

@@ -24,6 +24,7 @@ from ..errors import RetargetError
 from .paths import bundled_sample_fallback
 from .common import (BVH_SCALE, USER, examples_option, examples_provenance, package_path_option, read_options,
                      strict_option)
+from .common import XACRO_ARG
 
 # Installed, sample_logs/ ships inside the package (config.bundled_data_dir); in a checkout it is the repository's.
 BUNDLED_SAMPLE = bundled_data_dir("sample_logs") / "herb_unnatural.mcap"
@@ -86,6 +87,7 @@ def run(
     bvh_scale: Optional[str] = BVH_SCALE,
     user: Optional[int] = USER,
     strict: bool = strict_option(),
+    xacro_arg: Optional[List[str]] = XACRO_ARG,
 ) -> None:
     """Compare kernel families on one session as a fair fight: a sweep of fixed widths and of fixed
     curvatures, the fixed widths matched to the reference curvature (same achieved curvature, same

@@ -14,7 +14,7 @@ clock: the same input gives the same bytes.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
+from typing import Optional, List
 
 import typer
 
@@ -22,6 +22,7 @@ from .. import __version__
 from ..console import console, emit_json, print_table
 from ..errors import RetargetError
 from .common import BVH_SCALE, examples_option, examples_provenance, read_options, read_with_config
+from .common import XACRO_ARG
 
 
 def run(
@@ -35,6 +36,7 @@ def run(
     examples_file: Optional[Path] = examples_option(),
     json_out: bool = typer.Option(False, "--json", help="Print the summary as JSON on stdout."),
     bvh_scale: Optional[str] = BVH_SCALE,
+    xacro_arg: Optional[List[str]] = XACRO_ARG,
 ) -> None:
     """Write IN as a native session MCAP that every command reads; lossless for what IN holds."""
     from ..fileio import sha256_of_file

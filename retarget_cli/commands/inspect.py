@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any, Optional, List
 
 import typer
 
@@ -27,6 +27,7 @@ from ..console import config_label, console, emit_json, print_table
 from ..fileio import sha256_of_file
 from .common import (BVH_SCALE, USER, add_examples, check_damage, examples_option, examples_provenance, read_options,
                      strict_option)
+from .common import XACRO_ARG
 
 
 def run(
@@ -37,6 +38,7 @@ def run(
     user: Optional[int] = USER,
     strict: bool = strict_option(),
     examples_file: Optional[Path] = examples_option(),
+    xacro_arg: Optional[List[str]] = XACRO_ARG,
 ) -> None:
     from ..logs.reader import read_log
     from ..logs.summary import summarize

@@ -22,7 +22,7 @@ names the operator (``operator``) and its traits.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any, Optional, List
 
 import typer
 
@@ -32,6 +32,7 @@ from ..console import config_label, emit_json, print_table, progress
 from ..errors import RetargetError
 from ..fileio import sha256_of_file
 from .paths import make_folder
+from .common import XACRO_ARG
 
 #: The bundled robots a ``--operators`` corpus covers (each with both priors).
 OPERATOR_ROBOTS = ("herb", "iiwa14")
@@ -53,6 +54,7 @@ def run(
         "the study's operator model), each with a UP-repair and an NP-adaptation session on each bundled robot "
         f"({', '.join(OPERATOR_ROBOTS)}; only --config's robot if given), in OUT_DIR/opNN/<robot>_<prior>.mcap.",
         show_default=False),
+    xacro_arg: Optional[List[str]] = XACRO_ARG,
 ) -> None:
     from ..logs.writer import write_session
     from ..robot import joint_limits

@@ -22,6 +22,7 @@ from .. import __version__
 from ..errors import RetargetError
 from .paths import bundled_sample_fallback
 from .common import BVH_SCALE, USER, examples_option, package_path_option, read_options, strict_option
+from .common import XACRO_ARG
 
 DEFAULT_MODEL = Path("model.yaml")
 MAX_JSON_EVENTS = 200  # the recording has them all; JSON lists the first ones and the total
@@ -57,6 +58,7 @@ def run(
     bvh_scale: Optional[str] = BVH_SCALE,
     user: Optional[int] = USER,
     strict: bool = strict_option(),
+    xacro_arg: Optional[List[str]] = XACRO_ARG,
 ) -> None:
     """Replay a session: robot trajectories, skeleton, joint plots, examples and clamp events in one .rrd.
 

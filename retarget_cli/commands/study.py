@@ -9,12 +9,13 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any, Optional, List
 
 import typer
 
 from .. import __version__
 from ..errors import RetargetError
+from .common import XACRO_ARG
 
 KERNEL_CHOICES = ("fixed-width", "fixed-curvature", "both")
 TABLE_MARGINS = (0.0, 0.05, 0.10)  # printed; the JSON has every margin 0..10%
@@ -33,6 +34,7 @@ def run(
     params: Optional[Path] = typer.Option(None, "--params", help="YAML of operator and task assumptions over configs/study/default.yaml (same sections; keys left out keep the defaults).", show_default=False),
     out: Path = typer.Option(Path("study.rrd"), "--out", "-o", help="Recording to write (.rrd): every user's training paths and examples, reaches, condition results."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON document on stdout instead of the tables (progress and notes go to stderr)."),
+    xacro_arg: Optional[List[str]] = XACRO_ARG,
 ) -> None:
     """Simulate operators training NP and UP, then grasping a bottle on a table in four conditions.
 

@@ -8,7 +8,7 @@ the robot the log names in its metadata, else ``herb``.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any, Optional, List
 
 import numpy as np
 import typer
@@ -18,6 +18,7 @@ from ..console import config_label, emit_json, print_table
 from ..errors import RetargetError
 from .paths import bundled_sample_fallback
 from .common import BVH_SCALE, USER, examples_option, examples_provenance, no_examples_error, parse_drop, read_options, read_with_config, strict_option
+from .common import XACRO_ARG
 
 DEFAULT_MODEL = Path("model.yaml")
 
@@ -72,6 +73,7 @@ def run(
     bvh_scale: Optional[str] = BVH_SCALE,
     user: Optional[int] = USER,
     strict: bool = strict_option(),
+    xacro_arg: Optional[List[str]] = XACRO_ARG,
 ) -> None:
     """Train the offset o(x) on a session's examples and write MODEL.yaml.
 
