@@ -88,7 +88,9 @@ def decimate(source: Path, faces: int) -> bytes:
         if len(part.faces) > keep:
             part = trimesh.Trimesh(part.vertices, part.faces)  # merged by position, so seams can collapse
             part = part.simplify_quadric_decimation(face_count=keep)
-        part.vertices = np.round(part.vertices, 5)
+        # rounded, then merged where rounding made two vertices one: the file holds what a reader keeps
+        part = trimesh.Trimesh(np.round(part.vertices, 5), part.faces, process=True)
+        part.remove_unreferenced_vertices()
         if material is not None:
             part.visual = trimesh.visual.TextureVisuals(material=material)
         out.append(part)
