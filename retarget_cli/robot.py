@@ -931,7 +931,7 @@ def _confined(candidate: Path, allowed: Sequence[Path]) -> str | None:
     except (OSError, RuntimeError, ValueError):  # a dangling link, a loop, a NUL in the name
         return "missing"
     if not any(real == folder or folder in real.parents for folder in allowed):
-        kind = "a symlink" if candidate.is_symlink() or real != candidate.absolute() else "a path"
+        kind = "a symlink" if real != Path(os.path.normpath(candidate.absolute())) else "a path"
         return f"{kind} outside the URDF's folder, its package and the package roots ({real})"
     if not stat.S_ISREG(mode):
         return f"not a regular file ({real})"

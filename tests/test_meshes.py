@@ -306,3 +306,208 @@ def test_compare_kernels_finds_the_meshes_through_package_path(tmp_path, monkeyp
         for link, vertices in expected.items():
             recorded = _values(data[f"/ghosts/{ghost}/{viz.path_part(link)}"]["Mesh3D:vertex_positions"], 3)
             _same_point_sets(recorded, vertices, atol=1e-6)
+
+
+# ----------------------------------------------------------------------------- colours in every shape trimesh returns
+
+
+def _triangle_pair():
+    import trimesh
+
+    return trimesh.Trimesh([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]], [[0, 1, 2], [1, 3, 2]], process=False)
+
+
+def test_part_colors_turns_each_shape_of_trimesh_visuals_into_per_vertex_rgba():
+    """One RGBA for the whole mesh (the (4,) array trimesh gives franka_description's DAEs: the
+    old crash), per-vertex, uniform and mixed per-face colours, a PBR material's colour, and nothing."""
+    import trimesh
+    from retarget_cli.robot import part_colors
+
+    one = _triangle_pair()
+    one.visual = trimesh.visual.ColorVisuals(vertex_colors=np.array([10, 20, 30, 255], dtype=np.uint8))
+    _, _, colors = part_colors(one)
+    assert colors.shape == (4, 4) and (colors == [10, 20, 30, 255]).all()
+
+    per_vertex = _triangle_pair()
+    rows = np.array([[255, 0, 0, 255], [0, 255, 0, 255], [0, 0, 255, 255], [9, 9, 9, 100]], dtype=np.uint8)
+    per_vertex.visual = trimesh.visual.ColorVisuals(per_vertex, vertex_colors=rows)
+    np.testing.assert_array_equal(part_colors(per_vertex)[2], rows)
+
+    uniform = _triangle_pair()
+    uniform.visual = trimesh.visual.ColorVisuals(uniform, face_colors=np.array([[1, 2, 3, 255]] * 2, dtype=np.uint8))
+    vertices, faces, colors = part_colors(uniform)
+    assert len(vertices) == 4 and (colors == [1, 2, 3, 255]).all()  # one colour: vertices stay shared
+
+    mixed = _triangle_pair()
+    mixed.visual = trimesh.visual.ColorVisuals(mixed, face_colors=np.array([[255, 0, 0, 255], [0, 0, 255, 255]], dtype=np.uint8))
+    vertices, faces, colors = part_colors(mixed)
+    # each face gets its own three vertices in its own colour (no blend across the shared edge)
+    assert len(vertices) == 6 and faces.tolist() == [[0, 1, 2], [3, 4, 5]]
+    np.testing.assert_array_equal(vertices[faces[1]], [[1, 0, 0], [1, 1, 0], [0, 1, 0]])
+    assert colors[:3].tolist() == [[255, 0, 0, 255]] * 3 and colors[3:].tolist() == [[0, 0, 255, 255]] * 3
+
+    pbr = _triangle_pair()
+    pbr.visual = trimesh.visual.TextureVisuals(material=trimesh.visual.material.PBRMaterial(baseColorFactor=[64, 64, 64, 255]))
+    assert (part_colors(pbr)[2] == [64, 64, 64, 255]).all()
+
+    bare = _triangle_pair()
+    bare.visual = trimesh.visual.TextureVisuals(material=trimesh.visual.material.PBRMaterial())
+    assert part_colors(bare)[2] is None and part_colors(_triangle_pair())[2] is None
+
+
+SHAPE_FILES = {
+    # an OBJ whose .mtl gives a diffuse colour: the material's colour
+    "plain.obj": ("mtllib plain.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl paint\nf 1 2 3\n", {"plain.mtl": "newmtl paint\nKd 0.2 0.4 0.6\n"}),
+    # an OBJ with a texture image: Kd times the image's mean colour
+    "tex.obj": ("mtllib tex.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nusemtl skin\nf 1/1 2/2 3/3\n",
+                {"tex.mtl": "newmtl skin\nKd 1.0 0.5 1.0\nmap_Kd tex.png\n"}),
+    # a PLY with a colour per face, two faces of two colours sharing an edge
+    "faces.ply": ("ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
+                  "element face 2\nproperty list uchar int vertex_indices\nproperty uchar red\nproperty uchar green\n"
+                  "property uchar blue\nproperty uchar alpha\nend_header\n0 0 0\n1 0 0\n0 1 0\n1 1 0\n"
+                  "3 0 1 2 255 0 0 255\n3 1 3 2 0 0 255 255\n", {}),
+    # a PLY with a colour per vertex
+    "verts.ply": ("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+                  "property uchar red\nproperty uchar green\nproperty uchar blue\nproperty uchar alpha\n"
+                  "element face 1\nproperty list uchar int vertex_indices\nend_header\n"
+                  "0 0 0 255 0 0 255\n1 0 0 0 255 0 255\n0 1 0 0 0 255 128\n3 0 1 2\n", {}),
+}
+
+
+@pytest.mark.parametrize("name", sorted(SHAPE_FILES))
+def test_mesh_files_colours_reach_the_mesh_data_whatever_their_shape(name, tmp_path):
+    """Through the reader: each file's colours as the file states them (worked out here by hand)."""
+    from PIL import Image
+
+    from retarget_cli.robot import _read_mesh_or_error
+
+    text, companions = SHAPE_FILES[name]
+    (tmp_path / name).write_text(text)
+    for other, content in companions.items():
+        (tmp_path / other).write_text(content)
+    pixels = np.array([[[200, 100, 0, 255], [100, 50, 200, 255]]], dtype=np.uint8)  # mean (150, 75, 100, 255)
+    Image.fromarray(pixels).save(tmp_path / "tex.png")
+    vertices, triangles, _, colors, colored = _read_mesh_or_error(tmp_path / name)
+    assert colored.all()
+    expected = {
+        "plain.obj": [[51, 102, 153, 255]] * 3,  # 0.2, 0.4, 0.6 of 255
+        "tex.obj": [[150, round(75 * 128 / 255), 100, 255]] * 3,  # Kd 0.5 is 128/255
+        "faces.ply": [[255, 0, 0, 255]] * 3 + [[0, 0, 255, 255]] * 3,
+        "verts.ply": [[255, 0, 0, 255], [0, 255, 0, 255], [0, 0, 255, 128]],
+    }[name]
+    assert colors.tolist() == expected
+    assert len(vertices) == len(expected) and triangles.max() == len(vertices) - 1
+
+
+def test_a_file_partly_coloured_keeps_its_colours_and_the_urdf_colours_the_rest():
+    """A mesh whose first part has colours of its own and whose second has none (a DAE triangle set
+    binding no material): drawn with the file's colours where it has them and the URDF's elsewhere;
+    a ghost is its track's colour throughout."""
+    from retarget_cli.robot import MeshData
+
+    own = np.array([[255, 0, 0, 255], [255, 0, 0, 255], [0, 0, 0, 0], [0, 0, 0, 0]], dtype=np.uint8)
+    mesh = MeshData(np.zeros((4, 3), np.float32), np.array([[0, 1, 2], [1, 3, 2]], np.uint32), None, own, Path("m.dae"),
+                    np.array([True, True, False, False]))
+    part = viz.Geometry("l", "mesh", (), np.eye(4), (0, 128, 0, 255), mesh)
+
+    def packed(rgba):
+        return (rgba[0] << 24) | (rgba[1] << 16) | (rgba[2] << 8) | rgba[3]
+
+    drawn = viz.mesh_archetype([part], (9, 9, 9, 255), ghost=False).vertex_colors.as_arrow_array().to_pylist()
+    assert drawn == [packed((255, 0, 0, 255))] * 2 + [packed((0, 128, 0, 255))] * 2
+    ghost = viz.mesh_archetype([part], (9, 9, 9, 200), ghost=True)
+    assert ghost.vertex_colors is None and ghost.albedo_factor.as_arrow_array().to_pylist() == [packed((9, 9, 9, 200))]
+
+
+# ----------------------------------------------------------------------------- mesh paths confined (issue 20)
+
+
+def _package_with_meshes_named(tmp_path: Path, names: dict[str, str]) -> Path:
+    """A copy of mesh_robot whose links' <mesh filename>s are ``names[link]``; returns its config."""
+    import re
+
+    package = tmp_path / "mesh_robot"
+    shutil.copytree(PACKAGE, package)
+    text = URDF.read_text()
+    for link, filename in names.items():
+        text = re.sub(rf'(<link name="{link}">.*?<mesh filename=")[^"]*(")', rf"\g<1>{filename}\g<2>", text, count=1, flags=re.S)
+    (package / "urdf" / "mesh_robot.urdf").write_text(text)
+    return package / "mesh_robot.yaml"
+
+
+def test_mesh_paths_leaving_the_urdfs_folders_are_refused_in_one_warning_and_drawn_as_stand_ins(tmp_path, monkeypatch):
+    """A ``package://`` path climbing out with ``..``, an absolute path elsewhere, a symlink to a file
+    outside and a FIFO inside the package are not opened (the reader never sees them); an absolute
+    path and a symlink that stay inside the package are read."""
+    import os
+
+    from retarget_cli import robot as robot_module
+
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    shutil.copy(PACKAGE / "meshes" / "base.stl", outside / "secret.stl")
+    config = _package_with_meshes_named(tmp_path, {
+        "base": "package://mesh_robot/../outside/secret.stl",
+        "shoulder": str(outside / "secret.stl"),
+        "shoulder_pitch": "package://mesh_robot/meshes/link_out.stl",
+        "upper_arm": "package://mesh_robot/meshes/pipe.stl",
+        "forearm": str(tmp_path / "mesh_robot" / "meshes" / "forearm_in.stl"),
+    })
+    meshes = tmp_path / "mesh_robot" / "meshes"
+    (meshes / "link_out.stl").symlink_to(outside / "secret.stl")
+    os.mkfifo(meshes / "pipe.stl")
+    (meshes / "forearm_in.stl").symlink_to(meshes / "forearm.stl")  # a symlink that stays inside ...
+    (tmp_path / "mesh_robot" / "package.xml").write_text("<package><name>mesh_robot</name></package>")  # ... the package
+    opened = []
+    real_reader = robot_module._read_mesh_or_error
+    monkeypatch.setattr(robot_module, "_read_mesh_or_error", lambda path: opened.append(Path(path).resolve()) or real_reader(path))
+    monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
+    loaded = load_visuals(load_robot(load_robot_config(config)))
+    assert all(outside not in p.parents and p.suffix == ".stl" and p.name != "pipe.stl" for p in opened), opened
+    assert loaded.stand_ins == ("base", "shoulder", "shoulder_pitch", "upper_arm")
+    assert {v.link: v.shape for v in loaded.visuals}["forearm"] == "mesh"
+    (warning,) = loaded.warnings
+    assert "4 mesh file(s) refused (not opened)" in warning and "'package://mesh_robot/../outside/secret.stl'" in warning
+    assert "outside the URDF's folder" in warning and "\n" not in warning
+    for link, filename, why in [("shoulder_pitch", "package://mesh_robot/meshes/link_out.stl", "a symlink outside"),
+                                ("upper_arm", "package://mesh_robot/meshes/pipe.stl", "not a regular file")]:
+        found = resolve_mesh(filename, tmp_path / "mesh_robot" / "urdf" / "mesh_robot.urdf", [])
+        assert found.path is None and found.refused.startswith(why), (link, found)
+
+
+def test_a_relative_path_into_the_urdfs_package_is_read_and_out_of_it_refused(tmp_path):
+    """``../meshes/x.stl`` from ``urdf/`` stays inside the ROS package (the parent holding package.xml);
+    without a package.xml it leaves the URDF's folder and is refused, unless --package-path allows it."""
+    urdf = tmp_path / "mesh_robot" / "urdf" / "mesh_robot.urdf"
+    _package_with_meshes_named(tmp_path, {})
+    assert resolve_mesh("../meshes/base.stl", urdf, []).refused.startswith("a path outside")
+    assert resolve_mesh("../meshes/base.stl", urdf, [tmp_path]).path is not None
+    (tmp_path / "mesh_robot" / "package.xml").write_text("<package><name>mesh_robot</name></package>")
+    assert resolve_mesh("../meshes/base.stl", urdf, []).path.resolve() == tmp_path / "mesh_robot" / "meshes" / "base.stl"
+    assert resolve_mesh("../../mesh_robot/../outside.stl", urdf, []).path is None
+
+
+def test_a_scale_that_overflows_the_vertices_is_a_named_warning_and_nothing_infinite_is_recorded(tmp_path, monkeypatch, capsys):
+    """scale="1e308 1 1" is finite (the URDF check passes it) but the placed vertices are not: the
+    visual is drawn as a stand-in with a warning naming the file, the link and the scale, no numpy
+    warning escapes, and every recorded vertex is finite."""
+    import re
+    import warnings
+
+    config = _package_with_meshes_named(tmp_path, {})
+    urdf = tmp_path / "mesh_robot" / "urdf" / "mesh_robot.urdf"
+    urdf.write_text(re.sub(r'(upper_arm.obj")', r'\1 scale="1e308 1 1"', urdf.read_text()))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        loaded = load_visuals(load_robot(load_robot_config(config)))
+    (warning,) = loaded.warnings
+    assert "1 mesh file(s) not drawn" in warning and "upper_arm.obj" in warning and "link upper_arm" in warning
+    assert "scale 1e+308 1 1 makes its vertices overflow" in warning
+    assert loaded.stand_ins == ("upper_arm",)
+    out = tmp_path / "run.rrd"
+    code, _, err = _run(monkeypatch, capsys, "replay", _session(tmp_path), "--config", config, "--prior-only", "--out", out)
+    assert code == 0 and "not drawn" in err and "RuntimeWarning" not in err
+    data = read_back(out)
+    for entity, columns in data.items():
+        if "Mesh3D:vertex_positions" in columns:
+            assert np.isfinite(_values(columns["Mesh3D:vertex_positions"], 3)).all(), entity
