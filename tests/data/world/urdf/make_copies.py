@@ -31,6 +31,7 @@ COPIES = [
         "panda/panda.urdf.xacro", "panda/joint_limits.yaml", "common/franka_robot.xacro", "common/franka_arm.xacro",
         "common/franka_hand.xacro", "common/utils.xacro", "common/inertial.yaml")],
     ("franka_description/LICENSE", "franka_description/LICENSE"),
+    ("franka_description/NOTICE", "franka_description/NOTICE"),
     ("franka_description/package.xml", "franka_description/franka_description/package.xml"),
     *[(f"universal_robot/ur_description/{p}", f"universal_robot/ur_description/{p}") for p in (
         "package.xml", "urdf/ur5e.xacro", "urdf/inc/ur5e_macro.xacro", "urdf/inc/ur_macro.xacro",
@@ -71,8 +72,7 @@ def expand(package: Path, xacro_file: str, args: dict[str, str]) -> str:
 
     substitution._eval_find = substitution._eval_dict["find"] = lambda name: str(package)
     document = xacro.process_file(str(package / xacro_file), mappings=dict(args))
-    text = document.toprettyxml(indent="  ")
-    return text.replace(str(package.parent.resolve()), "SOURCES")  # the banner names the source file
+    return document.toprettyxml(indent="  ")
 
 
 def decimate(source: Path, faces: int) -> bytes:
@@ -104,7 +104,10 @@ def decimate(source: Path, faces: int) -> bytes:
         return match.group(1) + " ".join(f"{float(v):.6g}" for v in match.group(2).split()) + "<"
 
     dae = re.sub(r"(<float_array[^>]*>)([^<]*)<", shorter, dae)
-    return (f"<!-- decimated copy of {source.name}: tests/data/world/urdf/make_copies.py -->\n" + dae).encode()
+    original = source.read_text(errors="replace")
+    notices = "".join(re.findall(r"<!--.*?-->\s*", original[: original.find("<COLLADA")], flags=re.S))  # licence headers
+    changed = f"<!-- modified: a decimated copy of {source.name}, written by tests/data/world/urdf/make_copies.py -->\n"
+    return (notices + changed + dae).encode()
 
 
 def main(sources: Path) -> None:
@@ -113,7 +116,8 @@ def main(sources: Path) -> None:
         shutil.copyfile(sources / source, HERE / copy)
     for package, xacro_file, args, copy in EXPANSIONS:
         (HERE / copy).parent.mkdir(parents=True, exist_ok=True)
-        (HERE / copy).write_text(expand(sources / package, xacro_file, args))
+        text = expand(sources / package, xacro_file, args)
+        (HERE / copy).write_text(text.replace(str(sources), "SOURCES"))  # xacro's banner names the source file
     for source, copy, faces in DECIMATED:
         (HERE / copy).parent.mkdir(parents=True, exist_ok=True)
         (HERE / copy).write_bytes(decimate(sources / source, faces))
