@@ -30,6 +30,7 @@ from __future__ import annotations
 import io
 import os
 import stat
+import threading
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
@@ -38,7 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from .config import RobotConfig
-from .errors import RetargetError, clipped
+from .errors import RetargetError, clipped, short_repr
 
 _MOVABLE = ("revolute", "continuous", "prismatic")
 _SUPPORTED = _MOVABLE + ("fixed",)
@@ -104,11 +105,11 @@ def _check_urdf(config: RobotConfig) -> UrdfCheck:
     joints = _named_elements(root, "joint", urdf)
     for name, link in links.items():
         for k, visual in enumerate(link.findall("visual")):
-            _check_origin(visual.find("origin"), f"{urdf}: link {name!r} visual {k}")
-            _check_geometry(visual.find("geometry"), f"{urdf}: link {name!r} visual {k}")
+            _check_origin(visual.find("origin"), f"{urdf}: link {short_repr(name)} visual {k}")
+            _check_geometry(visual.find("geometry"), f"{urdf}: link {short_repr(name)} visual {k}")
     parent_joint: dict[str, str] = {}  # child link -> the joint above it
     for name, joint in joints.items():
-        where = f"{urdf}: joint {name!r}"
+        where = f"{urdf}: joint {short_repr(name)}"
         kind = joint.get("type")
         if kind is None:
             raise RetargetError(f"{where} has no type")
@@ -118,11 +119,11 @@ def _check_urdf(config: RobotConfig) -> UrdfCheck:
             if link is None:
                 raise RetargetError(f"{where} has no <{end} link=...>")
             if link not in links:
-                raise RetargetError(f"{where}: {end} link {link!r} is not defined (no <link name={link!r}>)")
+                raise RetargetError(f"{where}: {end} link {short_repr(link)} is not defined (no <link name={short_repr(link)}>)")
         child = joint.find("child").get("link")  # type: ignore[union-attr]
         if child in parent_joint:
             raise RetargetError(
-                f"{urdf}: link {child!r} is the child of two joints ({parent_joint[child]!r} and {name!r}); "
+                f"{urdf}: link {short_repr(child)} is the child of two joints ({short_repr(parent_joint[child])} and {short_repr(name)}); "
                 "a URDF is a tree"
             )
         parent_joint[child] = name
@@ -134,7 +135,7 @@ def _check_urdf(config: RobotConfig) -> UrdfCheck:
                 raise RetargetError(f"{where} has axis {direction.tolist()}; it needs a non-zero direction")
     for role, link in (("base_link", config.base_link), ("end_effector_link", config.end_effector_link)):
         if link not in links:
-            raise RetargetError(f"{config.path}: {role} {link!r} not in {urdf}; valid links: {', '.join(links)}")
+            raise RetargetError(f"{config.path}: {role} {short_repr(link)} not in {urdf}; valid links: {_listed(links)}")
     chain = _chain_names(config, parent_joint, joints)
     movable = [n for n, j in joints.items() if j.get("type") in _MOVABLE]
     for name in config.arm_joints:
@@ -146,7 +147,7 @@ def _check_urdf(config: RobotConfig) -> UrdfCheck:
         element = joints[name]
         limit = element.find("limit")
         limits[i] = _limit_pair(element.get("type"), None if limit is None else (limit.get("lower"), limit.get("upper")),
-                                f"{urdf}: joint {name!r}")
+                                f"{urdf}: joint {short_repr(name)}")
     return UrdfCheck(limits=limits, chain=tuple(chain))
 
 
@@ -167,7 +168,7 @@ def _named_elements(root: ET.Element, tag: str, urdf: Path) -> dict[str, ET.Elem
         if not name:
             raise RetargetError(f"{urdf}: <{tag}> number {k} has no name")
         if name in out:
-            raise RetargetError(f"{urdf}: {tag} {name!r} is defined twice; {tag} names must be unique")
+            raise RetargetError(f"{urdf}: {tag} {short_repr(name)} is defined twice; {tag} names must be unique")
         out[name] = element
     return out
 
@@ -229,15 +230,15 @@ def _chain_names(config: RobotConfig, parent_joint: dict[str, str], joints: dict
         name = parent_joint.get(link)
         if name is None:
             raise RetargetError(
-                f"{config.path}: end_effector_link {config.end_effector_link!r} is not below base_link "
-                f"{config.base_link!r} in {config.urdf} (the chain up from it ends at {link!r})"
+                f"{config.path}: end_effector_link {short_repr(config.end_effector_link)} is not below base_link "
+                f"{short_repr(config.base_link)} in {config.urdf} (the chain up from it ends at {short_repr(link)})"
             )
         chain.append(name)
         link = joints[name].find("parent").get("link")  # type: ignore[union-attr]
         if link in seen:
             raise RetargetError(
-                f"{config.urdf}: the chain up from end_effector_link {config.end_effector_link!r} loops back to "
-                f"link {link!r} (through joint {name!r}) without reaching base_link {config.base_link!r}"
+                f"{config.urdf}: the chain up from end_effector_link {short_repr(config.end_effector_link)} loops back to "
+                f"link {short_repr(link)} (through joint {short_repr(name)}) without reaching base_link {short_repr(config.base_link)}"
             )
         seen.add(link)
     chain.reverse()
@@ -249,25 +250,25 @@ def _check_arm_on_chain(config: RobotConfig, chain: list[str], kinds: dict[str, 
     for name in chain:
         if kinds[name] not in _SUPPORTED:
             raise RetargetError(
-                f"{config.urdf}: joint {name!r} has type {kinds[name]!r}; supported: {', '.join(_SUPPORTED)}"
+                f"{config.urdf}: joint {short_repr(name)} has type {short_repr(kinds[name])}; supported: {', '.join(_SUPPORTED)}"
             )
     missing = [n for n in config.arm_joints if n not in kinds]
     if missing:
         valid = [n for n in chain if kinds[n] in _MOVABLE]
         raise RetargetError(
-            f"{config.path}: arm joint {missing[0]!r} is not on the chain {config.base_link} -> "
-            f"{config.end_effector_link}; valid joints: {', '.join(valid)}"
+            f"{config.path}: arm joint {short_repr(missing[0])} is not on the chain {config.base_link} -> "
+            f"{config.end_effector_link}; valid joints: {_listed(valid)}"
         )
     for name in config.arm_joints:
         if kinds[name] not in _MOVABLE:
             raise RetargetError(
-                f"{config.path}: arm joint {name!r} is {kinds[name]!r} in {config.urdf}; arm joints must be movable"
+                f"{config.path}: arm joint {short_repr(name)} is {short_repr(kinds[name])} in {config.urdf}; arm joints must be movable"
                 f" ({', '.join(_MOVABLE)})"
             )
     order = [n for n in chain if n in config.arm_joints]
     if order != list(config.arm_joints):
         raise RetargetError(
-            f"{config.path}: 'arm_joints' must list the chain's joints base to tip: {', '.join(order)}"
+            f"{config.path}: 'arm_joints' must list the chain's joints base to tip: {_listed(order)}"
         )
 
 
@@ -328,19 +329,22 @@ def _expand_xacro(path: Path, args: dict[str, str]) -> bytes:
         raise RetargetError(f"{path}: is a xacro file and the xacro package is not installed "
                             f"(pip install xacro); or {by_hand}") from None
     captured = io.StringIO()
-    saved = substitution._eval_find, substitution._eval_dict.get("find")
-    finder = _package_finder(path)
-    substitution._eval_find = substitution._eval_dict["find"] = finder  # xacro has no hook for $(find)
-    try:
-        with contextlib.redirect_stdout(captured), contextlib.redirect_stderr(captured):
-            document = xacro.process_file(str(path), mappings=dict(args))
-        return document.toxml(encoding="utf-8")
-    except Exception as exc:  # xacro raises XacroException, ArgException, NameError, IOError, ...
-        said = " ".join((str(exc) or captured.getvalue() or type(exc).__name__).split())
-        raise RetargetError(f"{path}: xacro could not expand it ({clipped(said, 200)}); pass --xacro-arg NAME:=VALUE "
-                            f"for its arguments, or {by_hand}") from None
-    finally:
-        substitution._eval_find, substitution._eval_dict["find"] = saved
+    with _XACRO_LOCK:  # xacro keeps its state in module globals (and $(find) is patched in): one at a time
+        saved = substitution._eval_find, substitution._eval_dict.get("find")
+        substitution._eval_find = substitution._eval_dict["find"] = _package_finder(path)  # xacro has no hook
+        try:
+            with contextlib.redirect_stdout(captured), contextlib.redirect_stderr(captured):
+                document = xacro.process_file(str(path), mappings=dict(args))
+            return document.toxml(encoding="utf-8")
+        except Exception as exc:  # xacro raises XacroException, ArgException, NameError, IOError, ...
+            said = " ".join((str(exc) or captured.getvalue() or type(exc).__name__).split())
+            raise RetargetError(f"{path}: xacro could not expand it ({clipped(said, 200)}); pass --xacro-arg "
+                                f"NAME:=VALUE for its arguments, or {by_hand}") from None
+        finally:
+            substitution._eval_find, substitution._eval_dict["find"] = saved
+
+
+_XACRO_LOCK = threading.Lock()
 
 
 def _package_finder(path: Path):
@@ -372,15 +376,20 @@ def _limit_pair(kind: str, bounds: tuple[object, object] | None, where: str) -> 
     try:
         lower, upper = (0.0 if b is None else float(b) for b in bounds)  # type: ignore[arg-type]
     except (TypeError, ValueError):
-        raise RetargetError(f"{where}: <limit> lower/upper {bounds[0]!r}, {bounds[1]!r} are not numbers") from None
+        raise RetargetError(f"{where}: <limit> lower/upper {short_repr(bounds[0])}, {short_repr(bounds[1])} are not numbers") from None
     if np.isnan(lower) or np.isnan(upper) or lower > upper:
         raise RetargetError(f"{where}: <limit> lower {lower:g} must not exceed upper {upper:g}")
     return (lower, upper)
 
 
+def _listed(names) -> str:
+    """Names for an error line, joined and bounded (a URDF may hold hundreds of links)."""
+    return clipped(", ".join(str(n) for n in names), 400)
+
+
 def _unknown(kind: str, name: str, valid: list[str], config: RobotConfig) -> RetargetError:
     return RetargetError(
-        f"{config.path}: {kind} {name!r} not in {config.urdf}; valid {kind}s: {', '.join(valid)}"
+        f"{config.path}: {kind} {short_repr(name)} not in {config.urdf}; valid {kind}s: {_listed(valid)}"
     )
 
 
@@ -747,7 +756,7 @@ def _build_steps(config: RobotConfig, model, chain: list) -> tuple[list[_Step], 
 def _joint_step(joint, parent: int, config: RobotConfig, notes: list[str]) -> _Step:
     if joint.type not in _SUPPORTED:
         raise RetargetError(
-            f"{config.urdf}: joint {joint.name!r} has type {joint.type!r}; supported: {', '.join(_SUPPORTED)}"
+            f"{config.urdf}: joint {short_repr(joint.name)} has type {short_repr(joint.type)}; supported: {', '.join(_SUPPORTED)}"
         )
     origin = np.eye(4) if joint.origin is None else np.asarray(joint.origin, dtype=float)
     axis = np.array([1.0, 0.0, 0.0]) if joint.axis is None else np.asarray(joint.axis, dtype=float)
@@ -757,7 +766,7 @@ def _joint_step(joint, parent: int, config: RobotConfig, notes: list[str]) -> _S
     # q * |axis|), so a non-unit prismatic axis is the one place the two disagree.
     norm = np.linalg.norm(axis)
     if not np.isfinite(norm) or norm == 0.0:
-        raise RetargetError(f"{config.urdf}: joint {joint.name!r} has axis {axis.tolist()}; it needs a non-zero direction")
+        raise RetargetError(f"{config.urdf}: joint {short_repr(joint.name)} has axis {axis.tolist()}; it needs a non-zero direction")
     axis = axis / norm
     kind = "revolute" if joint.type == "continuous" else joint.type
     column, held = -1, 0.0
@@ -786,7 +795,7 @@ def _make_step(parent: int, origin: np.ndarray, kind: str, axis: np.ndarray, col
 
 def _joint_limit(joint, urdf: Path) -> tuple[float, float]:
     limit = joint.limit
-    return _limit_pair(joint.type, None if limit is None else (limit.lower, limit.upper), f"{urdf}: joint {joint.name!r}")
+    return _limit_pair(joint.type, None if limit is None else (limit.lower, limit.upper), f"{urdf}: joint {short_repr(joint.name)}")
 
 
 def _visuals(model, names: list[str]) -> tuple[Visual, ...]:

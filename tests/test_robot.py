@@ -532,3 +532,21 @@ def test_the_loaded_robot_carries_its_configs_joint_speed_limit(name):
     (rad/s), read here from the YAML itself."""
     raw = yaml.safe_load((Path(__file__).resolve().parents[1] / "configs" / f"{name}.yaml").read_text())
     assert load_robot(load_robot_config(name)).max_joint_speed == raw["limits"]["max_joint_speed"]
+
+
+def test_errors_quoting_urdf_names_stay_short(tmp_path):
+    """A URDF with a 100,000-character link name and 400 other links: the error that lists the valid
+    links and the one that quotes the long name stay within a few hundred characters (issue 20)."""
+    from retarget_cli.robot import check_urdf
+
+    long_name = "L" * 100_000
+    links = "".join(f'<link name="link_{k:03d}_{"x" * 40}"/>' for k in range(400))
+    urdf = tmp_path / "many.urdf"
+    urdf.write_text(f'<robot name="r"><link name="{long_name}"/>{links}</robot>')
+    with pytest.raises(RetargetError) as listed:
+        check_urdf(load_robot_config(_config_with(tmp_path, urdf=str(urdf))))
+    assert "valid links: LLL" in str(listed.value) and len(str(listed.value)) < 1000
+    urdf.write_text(f'<robot name="r"><link name="{long_name}"/><link name="{long_name}"/></robot>')
+    with pytest.raises(RetargetError, match="is defined twice") as twice:
+        check_urdf(load_robot_config(_config_with(tmp_path, urdf=str(urdf))))
+    assert len(str(twice.value)) < 1000
