@@ -283,3 +283,26 @@ def test_makers_fixed_joints_with_zero_axes_load_and_place_their_links(name, tip
     for row, pose in zip(q, poses):
         expected = _chain_pose(text, config.base_link, config.end_effector_link, dict(zip(config.arm_joints, row)))
         np.testing.assert_allclose(pose, expected, atol=1e-9)
+
+
+def test_fr3_replays_its_pbr_material_colour_and_stand_ins_for_the_meshes_not_here(tmp_path, monkeypatch, capsys):
+    """FR3's DAE visuals carry a PBR material and no vertex colours (it crashed replay like the Panda's):
+    link1, the one copied, is drawn in its material's diffuse colour; the others, not found, are one
+    warning and stand-ins."""
+    config = CONFIGS / "fr3.yaml"
+    root = WORLD / "franka_description"
+    monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
+    out = tmp_path / "run.rrd"
+    code, _, err = run_cli(monkeypatch, capsys, "replay", _session(tmp_path, config), "--config", config,
+                           "--prior-only", "--out", out, "--package-path", root)
+    assert code == 0, err
+    warnings = [line for line in err.splitlines() if line.startswith("warning:") and "mesh" in line]
+    assert len(warnings) == 1 and "7 mesh file(s) not found" in warnings[0], err
+    data = read_back(out)
+    dae, origin = _urdf_mesh_visuals(load_robot_config(config).urdf, root)["fr3_link1"]
+    ((positions, triangles, rgba),) = _collada_parts(dae)
+    entity = data["/world/robot/prior/fr3_link1"]
+    assert _rgba(_values(entity["Mesh3D:albedo_factor"], 1)) == [rgba]
+    assert len(_values(entity["Mesh3D:vertex_positions"], 3)) == len(positions)
+    assert len(_values(entity["Mesh3D:triangle_indices"], 3)) == triangles
+    assert "Cylinders3D:lengths" in data["/world/robot/prior/fr3_link2"] or "Boxes3D:half_sizes" in data["/world/robot/prior/fr3_link2"]
