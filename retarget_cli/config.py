@@ -413,6 +413,8 @@ def _validate(raw: dict[str, Any], path: Path) -> RobotConfig:
     if not urdf_exists:
         raise RetargetError(f"{where}: 'urdf' file {urdf} does not exist")
     xacro_args = _validate_xacro_args(raw.get("xacro_args", {}) or {}, where)
+    if xacro_args and not is_xacro_file(urdf):
+        raise RetargetError(f"{where}: 'xacro_args' given, but 'urdf' {urdf} is not a xacro file (they would do nothing)")
     base_rotation, angle_offsets, arm = _validate_operator(raw["operator"], where)
     priors = _validate_priors(raw["priors"], tuple(joints), where)
     default_prior = raw.get("default_prior", "natural")

@@ -1,7 +1,9 @@
 """Robots from URDF: joints, limits, the kinematic chain, visuals and batched forward kinematics.
 
-The only module that imports ``yourdfpy`` and the mesh loaders (``trimesh``, with ``pycollada`` for DAE),
-inside ``load_robot`` and ``load_visuals``, so light commands stay fast.
+The only module that imports ``yourdfpy``, the mesh loaders (``trimesh``, with ``pycollada`` for DAE)
+and ``xacro``, inside ``load_robot``, ``load_visuals`` and ``urdf_text``, so light commands stay fast.
+A config's URDF may be a maker's xacro: ``urdf_text`` expands it (``config.xacro_args``) and every
+reader here reads that text.
 
 Invariants (shapes, units, frames):
 
@@ -21,8 +23,11 @@ Invariants (shapes, units, frames):
 - ``Robot.body_from_base``: ``(4, 4)`` base frame into the operator's body frame (x forward, y left,
   z up) with the robot's shoulder at the origin, from the config's ``R_0B``.
 - Visuals: geometry in the frame of its link (``Visual.origin`` is link-from-geometry, 4x4). Meshes are
-  read by ``load_visuals`` (``MeshData``: vertices already in the link frame, metres); a missing mesh
-  becomes a stand-in primitive sized from the link's joints, with one warning.
+  read by ``load_visuals`` (``MeshData``: vertices already in the link frame, metres, float32 and
+  finite; per-vertex RGBA from the file by ``part_colors``); mesh files are opened only inside the
+  URDF's folder, its package and the package roots (``resolve_mesh``); a mesh missing, refused,
+  unreadable or overflowing its scale becomes a stand-in primitive sized from the link's joints, with
+  one warning per kind.
 """
 
 from __future__ import annotations

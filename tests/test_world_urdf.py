@@ -306,3 +306,11 @@ def test_fr3_replays_its_pbr_material_colour_and_stand_ins_for_the_meshes_not_he
     assert len(_values(entity["Mesh3D:vertex_positions"], 3)) == len(positions)
     assert len(_values(entity["Mesh3D:triangle_indices"], 3)) == triangles
     assert "Cylinders3D:lengths" in data["/world/robot/prior/fr3_link2"] or "Boxes3D:half_sizes" in data["/world/robot/prior/fr3_link2"]
+
+
+def test_xacro_args_in_a_config_whose_urdf_is_no_xacro_are_refused(tmp_path):
+    config = tmp_path / "panda_args.yaml"
+    config.write_text((CONFIGS / "panda.yaml").read_text().replace("urdf: ../", f"urdf: {CONFIGS}/../")
+                      + "xacro_args: {hand: true}\n")
+    with pytest.raises(RetargetError, match=r"'xacro_args' given, but 'urdf' .*panda.urdf is not a xacro file"):
+        load_robot_config(config)
