@@ -413,7 +413,8 @@ def _validate(raw: dict[str, Any], path: Path) -> RobotConfig:
     if not urdf_exists:
         raise RetargetError(f"{where}: 'urdf' file {urdf} does not exist")
     xacro_args = _validate_xacro_args(raw.get("xacro_args", {}) or {}, where)
-    if xacro_args and not is_xacro_file(urdf):
+    xacro = bool(xacro_args or _COMMAND_XACRO_ARGS) and is_xacro_file(urdf)
+    if xacro_args and not xacro:
         raise RetargetError(f"{where}: 'xacro_args' given, but 'urdf' {urdf} is not a xacro file (they would do nothing)")
     base_rotation, angle_offsets, arm = _validate_operator(raw["operator"], where)
     priors = _validate_priors(raw["priors"], tuple(joints), where)
@@ -440,7 +441,7 @@ def _validate(raw: dict[str, Any], path: Path) -> RobotConfig:
         kernel=_validate_kernel(raw.get("kernel", {}) or {}, where),
         max_joint_speed=max_speed,
         session=_validate_session(raw.get("session", {}) or {}, where),
-        xacro_args=tuple(sorted({**xacro_args, **_COMMAND_XACRO_ARGS}.items())),
+        xacro_args=tuple(sorted({**xacro_args, **_COMMAND_XACRO_ARGS}.items())) if xacro else (),
     )
 
 

@@ -99,10 +99,11 @@ def _check_urdf(config: RobotConfig) -> UrdfCheck:
     link or joint: the XML parses; link and joint names are present and unique; every joint names
     a defined parent and child link and no link is the child of two joints (a URDF is a tree);
     joint and visual origins have three finite ``xyz`` and ``rpy`` components; visual sizes and mesh
-    scales are finite numbers of the right count (``_check_geometry``); axes of joints that move
-    have three finite components, not all zero (a fixed joint has no axis: makers' ``0 0 0`` there
-    is ignored); base and end-effector links exist and the chain up from the end effector reaches the base without a cycle; the arm joints are on it, in
-    order, and movable (revolute, continuous or prismatic); their limits are numbers with lower <= upper.
+    scales are finite numbers of the right count (``_check_geometry``); axes of joints that move have
+    three finite components, not all zero (a fixed joint has no axis: makers' ``0 0 0`` there is
+    ignored); base and end-effector links exist and the chain up from the end effector reaches the base
+    without a cycle; the arm joints are on it, in order, and movable (revolute, continuous or
+    prismatic); their limits are numbers with lower <= upper.
     """
     urdf = config.urdf
     root = _strict_xml(urdf, urdf_text(config))
@@ -323,7 +324,6 @@ def _expand_xacro(path: Path, args: dict[str, str]) -> bytes:
     xacro's parents, else ``NAME`` inside a ``ROS_PACKAGE_PATH`` folder (no ROS install needed).
     What xacro prints is captured: its message is the error's text."""
     import contextlib
-    import io
 
     shown = " ".join(f"{k}:={v}" for k, v in args.items())
     by_hand = f"expand it with `xacro {path}{' ' + shown if shown else ''} > robot.urdf` and name robot.urdf in the config"
