@@ -208,7 +208,8 @@ def find_config(name_or_path: str | Path) -> Path:
     for path in tried:
         if path.is_file():
             return path.resolve()
-    kind = robot_description_kind(candidate) if candidate.suffix not in (".yaml", ".yml") and candidate.is_file() else None
+    named_file = candidate.suffix not in ("", ".yaml", ".yml") or "/" in text or os.sep in text  # not a bare name
+    kind = robot_description_kind(candidate) if named_file and candidate.is_file() else None
     if kind is not None:
         raise RetargetError(
             f"config {short_repr(text)} is a {'xacro' if kind == 'xacro' else 'URDF'} robot description, not a robot "
