@@ -314,3 +314,20 @@ def test_xacro_args_in_a_config_whose_urdf_is_no_xacro_are_refused(tmp_path):
                       + "xacro_args: {hand: true}\n")
     with pytest.raises(RetargetError, match=r"'xacro_args' given, but 'urdf' .*panda.urdf is not a xacro file"):
         load_robot_config(config)
+
+
+def test_find_in_a_xacro_away_from_its_package_uses_ros_package_path(tmp_path, monkeypatch):
+    """The Panda's xacro copied away from franka_description/: $(find franka_description) is found
+    only through ROS_PACKAGE_PATH, and is a one-line error naming the package without it."""
+    lone = tmp_path / "robot.urdf.xacro"
+    lone.write_bytes((WORLD / "franka_ros" / "franka_description" / "robots" / "panda" / "panda.urdf.xacro").read_bytes())
+    config = tmp_path / "panda.yaml"
+    config.write_text((CONFIGS / "panda_xacro.yaml").read_text().replace(
+        "urdf: ../franka_ros/franka_description/robots/panda/panda.urdf.xacro", f"urdf: {lone}"))
+    monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
+    with pytest.raises(RetargetError, match=r"\$\(find franka_description\): no folder named franka_description"):
+        check_urdf(load_robot_config(config))
+    monkeypatch.setenv("ROS_PACKAGE_PATH", str(WORLD / "franka_ros"))
+    expected = _limits_from_xml((WORLD / "franka_ros/franka_description/robots/panda/panda.urdf").read_text(),
+                                load_robot_config(config).arm_joints)
+    np.testing.assert_array_equal(check_urdf(load_robot_config(config)).limits, expected)
