@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import io
 import os
+import re
 import stat
 import threading
 import xml.etree.ElementTree as ET
@@ -342,7 +343,7 @@ def _expand_xacro(path: Path, args: dict[str, str]) -> bytes:
                 document = xacro.process_file(str(path), mappings=dict(args))
             return document.toxml(encoding="utf-8")
         except Exception as exc:  # xacro raises XacroException, ArgException, NameError, IOError, ...
-            said = " ".join((str(exc) or captured.getvalue() or type(exc).__name__).split())
+            said = _xacro_message(exc) or " ".join(captured.getvalue().split()) or type(exc).__name__
             raise RetargetError(f"{path}: xacro could not expand it ({clipped(said, 200)}); pass --xacro-arg "
                                 f"NAME:=VALUE for its arguments, or {by_hand}") from None
         finally:
@@ -350,6 +351,18 @@ def _expand_xacro(path: Path, args: dict[str, str]) -> bytes:
 
 
 _XACRO_LOCK = threading.Lock()
+
+
+def _xacro_message(exc: BaseException) -> str:
+    """xacro's error text once: its ``XacroException`` repeats the wrapped error after its own message
+    (``<class 'ValueError'>: M M``), and names classes as ``<class '...'>``."""
+    text = str(exc.args[0]) if exc.args and exc.args[0] is not None else ""
+    for extra in (getattr(exc, "exc", None), getattr(exc, "suffix", None)):
+        said_already = str(extra) in text or str(getattr(extra, "filename", None)) in text  # an OSError's file
+        if extra is not None and not said_already:
+            text = f"{text} {extra}".strip()
+    text = text or str(exc)
+    return " ".join(re.sub(r"<class '(?:[\w.]+\.)?(\w+)'>", r"\1", text).split())
 
 
 def _package_finder(path: Path):
