@@ -212,7 +212,8 @@ def test_a_xacro_that_cannot_be_expanded_is_one_line_saying_how_to_expand_it(tmp
     code, _, err = run_cli(monkeypatch, capsys, "inspect", session, "--config", config,
                            "--xacro-arg", "electric_gripper:=true")
     assert code == 2 and len(err.strip().splitlines()) == 1, err
-    assert "sawyer.urdf.xacro: xacro could not expand it" in err and "sawyer_electric_gripper.urdf.xacro" in err
+    assert "sawyer.urdf.xacro: xacro could not expand it" in err
+    assert err.count("sawyer_electric_gripper.urdf.xacro") == 1  # the missing include, said once
     assert "`xacro " in err and "electric_gripper:=true > robot.urdf`" in err
     monkeypatch.setitem(sys.modules, "xacro", None)  # as if not installed: importing it fails
     from retarget_cli import robot
