@@ -99,11 +99,11 @@ def _check_urdf(config: RobotConfig) -> UrdfCheck:
     only the limits). Checked, each failure a one-line ``RetargetError`` naming the URDF and the
     link or joint: the XML parses; link and joint names are present and unique; every joint names
     a defined parent and child link and no link is the child of two joints (a URDF is a tree);
-    joint and visual origins have three finite ``xyz`` and ``rpy`` components; visual sizes and mesh
-    scales are finite numbers of the right count (``_check_geometry``); axes of joints that move have
-    three finite components, not all zero (a fixed joint has no axis: makers' ``0 0 0`` there is
-    ignored); base and end-effector links exist and the chain up from the end effector reaches the base
-    without a cycle; the arm joints are on it, in order, and movable (revolute, continuous or
+    joint and visual origins have three finite ``xyz`` and ``rpy`` components within
+    ``MAX_URDF_NUMBER``; visual sizes (also within it) and mesh scales are finite numbers of the
+    right count (``_check_geometry``); axes of joints that move have three finite components, not
+    all zero (a fixed joint has no axis: makers' ``0 0 0`` there is ignored); base and end-effector
+    links exist and the chain up from the end effector reaches the base without a cycle; the arm joints are on it, in order, and movable (revolute, continuous or
     prismatic); their limits are numbers with lower <= upper.
     """
     urdf = config.urdf
@@ -193,10 +193,18 @@ def _triple(text: str, where: str) -> np.ndarray:
     return values
 
 
+#: Largest origin component (metres, radians) and primitive size (metres) a URDF may give: a robot
+#: spans metres, and the recording stores float32, where 1e308 (finite here) would become infinite.
+MAX_URDF_NUMBER = 1.0e6
+
+
 def _check_origin(origin: ET.Element | None, where: str) -> None:
     if origin is not None:
         for key in ("xyz", "rpy"):
-            _triple(origin.get(key, "0 0 0"), f"{where} <origin {key}>")
+            text = origin.get(key, "0 0 0")
+            if np.abs(_triple(text, f"{where} <origin {key}>")).max() > MAX_URDF_NUMBER:
+                raise RetargetError(f"{where} <origin {key}> is {clipped(text, 60)!r}: its components must be within "
+                                    f"+-{MAX_URDF_NUMBER:g} ({'radians' if key == 'rpy' else 'metres'})")
 
 
 def _check_geometry(geometry: ET.Element | None, where: str) -> None:
@@ -216,6 +224,9 @@ def _check_geometry(geometry: ET.Element | None, where: str) -> None:
             if values.shape != (count,) or not np.isfinite(values).all() or (values < 0).any():
                 raise RetargetError(f"{where} <{shape.tag} {key}> is {clipped(text, 60)!r}: it needs {count} finite "
                                     f"number{'s' if count > 1 else ''} >= 0")
+            if (values > MAX_URDF_NUMBER).any():
+                raise RetargetError(f"{where} <{shape.tag} {key}> is {clipped(text, 60)!r}: at most "
+                                    f"{MAX_URDF_NUMBER:g} metres")
         if shape.tag == "mesh":
             if not shape.get("filename"):
                 raise RetargetError(f"{where} <mesh> has no filename")

@@ -550,3 +550,19 @@ def test_errors_quoting_urdf_names_stay_short(tmp_path):
     with pytest.raises(RetargetError, match="is defined twice") as twice:
         check_urdf(load_robot_config(_config_with(tmp_path, urdf=str(urdf))))
     assert len(str(twice.value)) < 1000
+
+
+@pytest.mark.parametrize("edit, message", [
+    (('<origin xyz="0 0 0"', '<origin xyz="1e308 0 0"'), r"<origin xyz> is '1e308 0 0': its components must be within \+-1e\+06 \(metres\)"),
+    (('<cylinder radius="0.09" length="0.10"/>', '<box size="1e300 1 1"/>'), r"<box size> is '1e300 1 1': at most 1e\+06 metres"),
+])
+def test_urdf_numbers_that_float32_cannot_hold_are_refused(tmp_path, edit, message):
+    """Finite but huge origins and sizes (1e308 m) would be infinite in the recording's float32."""
+    from retarget_cli.robot import check_urdf
+
+    text = (Path(load_robot_config("herb").urdf)).read_text()
+    assert edit[0] in text
+    urdf = tmp_path / "huge.urdf"
+    urdf.write_text(text.replace(edit[0], edit[1], 1))
+    with pytest.raises(RetargetError, match=message):
+        check_urdf(load_robot_config(_config_with(tmp_path, urdf=str(urdf))))
