@@ -103,8 +103,9 @@ def _check_urdf(config: RobotConfig) -> UrdfCheck:
     ``MAX_URDF_NUMBER``; visual sizes (also within it) and mesh scales are finite numbers of the
     right count (``_check_geometry``); axes of joints that move have three finite components, not
     all zero (a fixed joint has no axis: makers' ``0 0 0`` there is ignored); base and end-effector
-    links exist and the chain up from the end effector reaches the base without a cycle; the arm joints are on it, in order, and movable (revolute, continuous or
-    prismatic); their limits are numbers with lower <= upper.
+    links exist and the chain up from the end effector reaches the base without a cycle; the arm
+    joints are on it, in order, and movable (revolute, continuous or prismatic); their limits are
+    numbers with lower <= upper.
     """
     urdf = config.urdf
     root = _strict_xml(urdf, urdf_text(config))
