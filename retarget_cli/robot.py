@@ -1,7 +1,9 @@
 """Robots from URDF: joints, limits, the kinematic chain, visuals and batched forward kinematics.
 
-The only module that imports ``yourdfpy`` and the mesh loaders (``trimesh``, with ``pycollada`` for DAE),
-inside ``load_robot`` and ``load_visuals``, so light commands stay fast.
+The only module that imports ``yourdfpy``, the mesh loaders (``trimesh``, with ``pycollada`` for DAE)
+and ``xacro``, inside ``load_robot``, ``load_visuals`` and ``urdf_text``, so light commands stay fast.
+A config's URDF may be a maker's xacro: ``urdf_text`` expands it (``config.xacro_args``) and every
+reader here reads that text.
 
 Invariants (shapes, units, frames):
 
@@ -21,13 +23,20 @@ Invariants (shapes, units, frames):
 - ``Robot.body_from_base``: ``(4, 4)`` base frame into the operator's body frame (x forward, y left,
   z up) with the robot's shoulder at the origin, from the config's ``R_0B``.
 - Visuals: geometry in the frame of its link (``Visual.origin`` is link-from-geometry, 4x4). Meshes are
-  read by ``load_visuals`` (``MeshData``: vertices already in the link frame, metres); a missing mesh
-  becomes a stand-in primitive sized from the link's joints, with one warning.
+  read by ``load_visuals`` (``MeshData``: vertices already in the link frame, metres, float32 and
+  finite; per-vertex RGBA from the file by ``part_colors``); mesh files are opened only inside the
+  URDF's folder, its package and the package roots (``resolve_mesh``); a mesh missing, refused,
+  unreadable or overflowing its scale becomes a stand-in primitive sized from the link's joints, with
+  one warning per kind.
 """
 
 from __future__ import annotations
 
+import io
 import os
+import re
+import stat
+import threading
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
@@ -36,7 +45,7 @@ from pathlib import Path
 import numpy as np
 
 from .config import RobotConfig
-from .errors import RetargetError, clipped
+from .errors import RetargetError, clipped, short_repr
 
 _MOVABLE = ("revolute", "continuous", "prismatic")
 _SUPPORTED = _MOVABLE + ("fixed",)
@@ -62,11 +71,12 @@ def check_urdf(config: RobotConfig) -> UrdfCheck:
     several places (limits, arm angles, the audit, ``load_robot``); the file is parsed once. The
     key holds the file's modification time and size, so an edited URDF is checked again."""
     try:
-        stat = os.stat(config.urdf)
+        status = os.stat(config.urdf)
     except OSError as exc:
         raise RetargetError(f"{config.urdf}: URDF does not parse ({exc.strerror})") from None
-    check = _cached_check(config, (str(config.urdf), stat.st_mtime_ns, stat.st_size, str(config.path),
-                                   config.base_link, config.end_effector_link, tuple(config.arm_joints)))
+    check = _cached_check(config, (str(config.urdf), status.st_mtime_ns, status.st_size, str(config.path),
+                                   config.base_link, config.end_effector_link, tuple(config.arm_joints),
+                                   config.xacro_args))
     return UrdfCheck(limits=check.limits.copy(), chain=check.chain)
 
 
@@ -89,23 +99,25 @@ def _check_urdf(config: RobotConfig) -> UrdfCheck:
     only the limits). Checked, each failure a one-line ``RetargetError`` naming the URDF and the
     link or joint: the XML parses; link and joint names are present and unique; every joint names
     a defined parent and child link and no link is the child of two joints (a URDF is a tree);
-    joint and visual origins have three finite ``xyz`` and ``rpy`` components; visual sizes and mesh
-    scales are finite numbers of the right count (``_check_geometry``); axes have three
-    finite components, non-zero for movable joints; base and end-effector links exist and the
-    chain up from the end effector reaches the base without a cycle; the arm joints are on it, in
-    order, and movable (revolute, continuous or prismatic); their limits are numbers with lower <= upper.
+    joint and visual origins have three finite ``xyz`` and ``rpy`` components within
+    ``MAX_URDF_NUMBER``; visual sizes (also within it) and mesh scales are finite numbers of the
+    right count (``_check_geometry``); axes of joints that move have three finite components, not
+    all zero (a fixed joint has no axis: makers' ``0 0 0`` there is ignored); base and end-effector
+    links exist and the chain up from the end effector reaches the base without a cycle; the arm
+    joints are on it, in order, and movable (revolute, continuous or prismatic); their limits are
+    numbers with lower <= upper.
     """
     urdf = config.urdf
-    root = _strict_xml(urdf)
+    root = _strict_xml(urdf, urdf_text(config))
     links = _named_elements(root, "link", urdf)
     joints = _named_elements(root, "joint", urdf)
     for name, link in links.items():
         for k, visual in enumerate(link.findall("visual")):
-            _check_origin(visual.find("origin"), f"{urdf}: link {name!r} visual {k}")
-            _check_geometry(visual.find("geometry"), f"{urdf}: link {name!r} visual {k}")
+            _check_origin(visual.find("origin"), f"{urdf}: link {short_repr(name)} visual {k}")
+            _check_geometry(visual.find("geometry"), f"{urdf}: link {short_repr(name)} visual {k}")
     parent_joint: dict[str, str] = {}  # child link -> the joint above it
     for name, joint in joints.items():
-        where = f"{urdf}: joint {name!r}"
+        where = f"{urdf}: joint {short_repr(name)}"
         kind = joint.get("type")
         if kind is None:
             raise RetargetError(f"{where} has no type")
@@ -115,23 +127,23 @@ def _check_urdf(config: RobotConfig) -> UrdfCheck:
             if link is None:
                 raise RetargetError(f"{where} has no <{end} link=...>")
             if link not in links:
-                raise RetargetError(f"{where}: {end} link {link!r} is not defined (no <link name={link!r}>)")
+                raise RetargetError(f"{where}: {end} link {short_repr(link)} is not defined (no <link name={short_repr(link)}>)")
         child = joint.find("child").get("link")  # type: ignore[union-attr]
         if child in parent_joint:
             raise RetargetError(
-                f"{urdf}: link {child!r} is the child of two joints ({parent_joint[child]!r} and {name!r}); "
+                f"{urdf}: link {short_repr(child)} is the child of two joints ({short_repr(parent_joint[child])} and {short_repr(name)}); "
                 "a URDF is a tree"
             )
         parent_joint[child] = name
         _check_origin(joint.find("origin"), where)
         axis = joint.find("axis")
-        if axis is not None:
+        if axis is not None and kind != "fixed":  # a fixed joint has no axis to check (makers write 0 0 0)
             direction = _triple(axis.get("xyz", "1 0 0"), f"{where} <axis xyz>")
             if kind in _MOVABLE and not np.any(direction):
                 raise RetargetError(f"{where} has axis {direction.tolist()}; it needs a non-zero direction")
     for role, link in (("base_link", config.base_link), ("end_effector_link", config.end_effector_link)):
         if link not in links:
-            raise RetargetError(f"{config.path}: {role} {link!r} not in {urdf}; valid links: {', '.join(links)}")
+            raise RetargetError(f"{config.path}: {role} {short_repr(link)} not in {urdf}; valid links: {_listed(links)}")
     chain = _chain_names(config, parent_joint, joints)
     movable = [n for n, j in joints.items() if j.get("type") in _MOVABLE]
     for name in config.arm_joints:
@@ -143,7 +155,7 @@ def _check_urdf(config: RobotConfig) -> UrdfCheck:
         element = joints[name]
         limit = element.find("limit")
         limits[i] = _limit_pair(element.get("type"), None if limit is None else (limit.get("lower"), limit.get("upper")),
-                                f"{urdf}: joint {name!r}")
+                                f"{urdf}: joint {short_repr(name)}")
     return UrdfCheck(limits=limits, chain=tuple(chain))
 
 
@@ -164,7 +176,7 @@ def _named_elements(root: ET.Element, tag: str, urdf: Path) -> dict[str, ET.Elem
         if not name:
             raise RetargetError(f"{urdf}: <{tag}> number {k} has no name")
         if name in out:
-            raise RetargetError(f"{urdf}: {tag} {name!r} is defined twice; {tag} names must be unique")
+            raise RetargetError(f"{urdf}: {tag} {short_repr(name)} is defined twice; {tag} names must be unique")
         out[name] = element
     return out
 
@@ -182,10 +194,18 @@ def _triple(text: str, where: str) -> np.ndarray:
     return values
 
 
+#: Largest origin component (metres, radians) and primitive size (metres) a URDF may give: a robot
+#: spans metres, and the recording stores float32, where 1e308 (finite here) would become infinite.
+MAX_URDF_NUMBER = 1.0e6
+
+
 def _check_origin(origin: ET.Element | None, where: str) -> None:
     if origin is not None:
         for key in ("xyz", "rpy"):
-            _triple(origin.get(key, "0 0 0"), f"{where} <origin {key}>")
+            text = origin.get(key, "0 0 0")
+            if np.abs(_triple(text, f"{where} <origin {key}>")).max() > MAX_URDF_NUMBER:
+                raise RetargetError(f"{where} <origin {key}> is {clipped(text, 60)!r}: its components must be within "
+                                    f"+-{MAX_URDF_NUMBER:g} ({'radians' if key == 'rpy' else 'metres'})")
 
 
 def _check_geometry(geometry: ET.Element | None, where: str) -> None:
@@ -205,6 +225,9 @@ def _check_geometry(geometry: ET.Element | None, where: str) -> None:
             if values.shape != (count,) or not np.isfinite(values).all() or (values < 0).any():
                 raise RetargetError(f"{where} <{shape.tag} {key}> is {clipped(text, 60)!r}: it needs {count} finite "
                                     f"number{'s' if count > 1 else ''} >= 0")
+            if (values > MAX_URDF_NUMBER).any():
+                raise RetargetError(f"{where} <{shape.tag} {key}> is {clipped(text, 60)!r}: at most "
+                                    f"{MAX_URDF_NUMBER:g} metres")
         if shape.tag == "mesh":
             if not shape.get("filename"):
                 raise RetargetError(f"{where} <mesh> has no filename")
@@ -226,15 +249,15 @@ def _chain_names(config: RobotConfig, parent_joint: dict[str, str], joints: dict
         name = parent_joint.get(link)
         if name is None:
             raise RetargetError(
-                f"{config.path}: end_effector_link {config.end_effector_link!r} is not below base_link "
-                f"{config.base_link!r} in {config.urdf} (the chain up from it ends at {link!r})"
+                f"{config.path}: end_effector_link {short_repr(config.end_effector_link)} is not below base_link "
+                f"{short_repr(config.base_link)} in {config.urdf} (the chain up from it ends at {short_repr(link)})"
             )
         chain.append(name)
         link = joints[name].find("parent").get("link")  # type: ignore[union-attr]
         if link in seen:
             raise RetargetError(
-                f"{config.urdf}: the chain up from end_effector_link {config.end_effector_link!r} loops back to "
-                f"link {link!r} (through joint {name!r}) without reaching base_link {config.base_link!r}"
+                f"{config.urdf}: the chain up from end_effector_link {short_repr(config.end_effector_link)} loops back to "
+                f"link {short_repr(link)} (through joint {short_repr(name)}) without reaching base_link {short_repr(config.base_link)}"
             )
         seen.add(link)
     chain.reverse()
@@ -246,37 +269,130 @@ def _check_arm_on_chain(config: RobotConfig, chain: list[str], kinds: dict[str, 
     for name in chain:
         if kinds[name] not in _SUPPORTED:
             raise RetargetError(
-                f"{config.urdf}: joint {name!r} has type {kinds[name]!r}; supported: {', '.join(_SUPPORTED)}"
+                f"{config.urdf}: joint {short_repr(name)} has type {short_repr(kinds[name])}; supported: {', '.join(_SUPPORTED)}"
             )
     missing = [n for n in config.arm_joints if n not in kinds]
     if missing:
         valid = [n for n in chain if kinds[n] in _MOVABLE]
         raise RetargetError(
-            f"{config.path}: arm joint {missing[0]!r} is not on the chain {config.base_link} -> "
-            f"{config.end_effector_link}; valid joints: {', '.join(valid)}"
+            f"{config.path}: arm joint {short_repr(missing[0])} is not on the chain {config.base_link} -> "
+            f"{config.end_effector_link}; valid joints: {_listed(valid)}"
         )
     for name in config.arm_joints:
         if kinds[name] not in _MOVABLE:
             raise RetargetError(
-                f"{config.path}: arm joint {name!r} is {kinds[name]!r} in {config.urdf}; arm joints must be movable"
+                f"{config.path}: arm joint {short_repr(name)} is {short_repr(kinds[name])} in {config.urdf}; arm joints must be movable"
                 f" ({', '.join(_MOVABLE)})"
             )
     order = [n for n in chain if n in config.arm_joints]
     if order != list(config.arm_joints):
         raise RetargetError(
-            f"{config.path}: 'arm_joints' must list the chain's joints base to tip: {', '.join(order)}"
+            f"{config.path}: 'arm_joints' must list the chain's joints base to tip: {_listed(order)}"
         )
 
 
-def _strict_xml(urdf: Path) -> ET.Element:
+def _strict_xml(urdf: Path, text: bytes) -> ET.Element:
     """The URDF's XML root; malformed XML is a user error (yourdfpy would silently recover from it)."""
     try:
-        root = ET.parse(urdf).getroot()
-    except (OSError, ET.ParseError) as exc:
+        root = ET.fromstring(text)
+    except ET.ParseError as exc:
         raise RetargetError(f"{urdf}: URDF does not parse ({exc})") from exc
     if root.tag != "robot":
         raise RetargetError(f"{urdf}: URDF does not parse (root element is <{root.tag}>, not <robot>)")
+    if root.find("link") is None:
+        raise RetargetError(f"{urdf}: the URDF defines no <link> (a robot description names its links at the top level)")
     return root
+
+
+# ----------------------------------------------------------------------------- xacro
+
+
+def urdf_text(config: RobotConfig) -> bytes:
+    """The URDF's XML: the file as it is, or, for a xacro (``config.is_xacro_file``), its expansion
+    by the ``xacro`` package with ``config.xacro_args`` (``NAME:=VALUE``). Expanded once per file
+    state and arguments in a process. A xacro that cannot be expanded (xacro missing, an include
+    not found, a bad argument) is a one-line error that says how to expand it by hand."""
+    from .config import is_xacro_file
+
+    urdf = config.urdf
+    try:
+        if not is_xacro_file(urdf):
+            return Path(urdf).read_bytes()
+        status = os.stat(urdf)
+    except OSError as exc:
+        raise RetargetError(f"{urdf}: URDF does not parse ({exc.strerror})") from None
+    key = (str(urdf), status.st_mtime_ns, status.st_size, config.xacro_args)
+    if key not in _EXPANDED:
+        if len(_EXPANDED) > 16:
+            _EXPANDED.clear()
+        _EXPANDED[key] = _expand_xacro(Path(urdf), dict(config.xacro_args))
+    return _EXPANDED[key]
+
+
+_EXPANDED: dict[tuple, bytes] = {}
+
+
+def _expand_xacro(path: Path, args: dict[str, str]) -> bytes:
+    """``xacro PATH NAME:=VALUE ...`` in process. ``$(find NAME)`` is the folder named NAME among the
+    xacro's parents, else ``NAME`` inside a ``ROS_PACKAGE_PATH`` folder (no ROS install needed).
+    What xacro prints is captured: its message is the error's text."""
+    import contextlib
+
+    shown = " ".join(f"{k}:={v}" for k, v in args.items())
+    by_hand = f"expand it with `xacro {path}{' ' + shown if shown else ''} > robot.urdf` and name robot.urdf in the config"
+    try:
+        import xacro
+        import xacro.substitution_args as substitution
+    except ImportError:
+        raise RetargetError(f"{path}: is a xacro file and the xacro package is not installed "
+                            f"(pip install xacro); or {by_hand}") from None
+    captured = io.StringIO()
+    with _XACRO_LOCK:  # xacro keeps its state in module globals (and $(find) is patched in): one at a time
+        saved = substitution._eval_find, substitution._eval_dict.get("find")
+        substitution._eval_find = substitution._eval_dict["find"] = _package_finder(path)  # xacro has no hook
+        try:
+            with contextlib.redirect_stdout(captured), contextlib.redirect_stderr(captured):
+                document = xacro.process_file(str(path), mappings=dict(args))
+            return document.toxml(encoding="utf-8")
+        except Exception as exc:  # xacro raises XacroException, ArgException, NameError, IOError, ...
+            said = _xacro_message(exc) or " ".join(captured.getvalue().split()) or type(exc).__name__
+            raise RetargetError(f"{path}: xacro could not expand it ({clipped(said, 200)}); pass --xacro-arg "
+                                f"NAME:=VALUE for its arguments, or {by_hand}") from None
+        finally:
+            substitution._eval_find, substitution._eval_dict["find"] = saved
+
+
+_XACRO_LOCK = threading.Lock()
+
+
+def _xacro_message(exc: BaseException) -> str:
+    """xacro's error text once: its ``XacroException`` repeats the wrapped error after its own message
+    (``<class 'ValueError'>: M M``), and names classes as ``<class '...'>``."""
+    text = str(exc.args[0]) if exc.args and exc.args[0] is not None else ""
+    for extra in (getattr(exc, "exc", None), getattr(exc, "suffix", None)):
+        said_already = str(extra) in text or str(getattr(extra, "filename", None)) in text  # an OSError's file
+        if extra is not None and not said_already:
+            text = f"{text} {extra}".strip()
+    text = text or str(exc)
+    return " ".join(re.sub(r"<class '(?:[\w.]+\.)?(\w+)'>", r"\1", text).split())
+
+
+def _package_finder(path: Path):
+    """``$(find NAME)`` for xacro: a parent folder of ``path`` named NAME, else ``ROOT/NAME`` for a
+    ``ROS_PACKAGE_PATH`` folder ROOT; unknown packages are an error naming them."""
+
+    def find(package: str) -> str:
+        for folder in Path(path).resolve().parents:
+            if folder.name == package:
+                return str(folder)
+        for root in package_roots():
+            if (root / package).is_dir():
+                return str((root / package).resolve())
+            if root.name == package and root.is_dir():
+                return str(root.resolve())
+        raise ValueError(f"$(find {package}): no folder named {package} above the xacro or in ROS_PACKAGE_PATH")
+
+    return find
 
 
 def _limit_pair(kind: str, bounds: tuple[object, object] | None, where: str) -> tuple[float, float]:
@@ -290,15 +406,20 @@ def _limit_pair(kind: str, bounds: tuple[object, object] | None, where: str) -> 
     try:
         lower, upper = (0.0 if b is None else float(b) for b in bounds)  # type: ignore[arg-type]
     except (TypeError, ValueError):
-        raise RetargetError(f"{where}: <limit> lower/upper {bounds[0]!r}, {bounds[1]!r} are not numbers") from None
+        raise RetargetError(f"{where}: <limit> lower/upper {short_repr(bounds[0])}, {short_repr(bounds[1])} are not numbers") from None
     if np.isnan(lower) or np.isnan(upper) or lower > upper:
         raise RetargetError(f"{where}: <limit> lower {lower:g} must not exceed upper {upper:g}")
     return (lower, upper)
 
 
+def _listed(names) -> str:
+    """Names for an error line, joined and bounded (a URDF may hold hundreds of links)."""
+    return clipped(", ".join(str(n) for n in names), 400)
+
+
 def _unknown(kind: str, name: str, valid: list[str], config: RobotConfig) -> RetargetError:
     return RetargetError(
-        f"{config.path}: {kind} {name!r} not in {config.urdf}; valid {kind}s: {', '.join(valid)}"
+        f"{config.path}: {kind} {short_repr(name)} not in {config.urdf}; valid {kind}s: {_listed(valid)}"
     )
 
 
@@ -346,8 +467,9 @@ class MeshData:
 
     ``vertices`` ``(V, 3)`` float32 metres; ``triangles`` ``(T, 3)`` uint32 vertex indices
     (counter-clockwise seen from outside); ``normals`` ``(V, 3)`` float32 unit vectors or None;
-    ``vertex_colors`` ``(V, 4)`` uint8 RGBA from the file itself (None when it has none);
-    ``source``: the file read.
+    ``vertex_colors`` ``(V, 4)`` uint8 RGBA from the file itself (``part_colors``; None when no part
+    of it has colours), ``vertex_colored`` ``(V,)`` bool: which vertices those colours hold (False:
+    a part without colours of its own, drawn in the URDF's colour); ``source``: the file read.
     """
 
     vertices: np.ndarray
@@ -355,6 +477,7 @@ class MeshData:
     normals: np.ndarray | None
     vertex_colors: np.ndarray | None
     source: Path
+    vertex_colored: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -614,7 +737,7 @@ def load_robot(config: RobotConfig) -> Robot:
     try:
         # load_meshes=False: URDFs that reference meshes (package://...) load without the files.
         model = yourdfpy.URDF.load(
-            str(config.urdf), load_meshes=False, build_scene_graph=False, build_collision_scene_graph=False
+            io.BytesIO(urdf_text(config)), load_meshes=False, build_scene_graph=False, build_collision_scene_graph=False
         ).robot
     except Exception as exc:  # yourdfpy raises lxml, ValueError, KeyError, ... for malformed files
         raise RetargetError(f"{config.urdf}: URDF does not parse ({type(exc).__name__}: {exc})") from exc
@@ -663,15 +786,17 @@ def _build_steps(config: RobotConfig, model, chain: list) -> tuple[list[_Step], 
 def _joint_step(joint, parent: int, config: RobotConfig, notes: list[str]) -> _Step:
     if joint.type not in _SUPPORTED:
         raise RetargetError(
-            f"{config.urdf}: joint {joint.name!r} has type {joint.type!r}; supported: {', '.join(_SUPPORTED)}"
+            f"{config.urdf}: joint {short_repr(joint.name)} has type {short_repr(joint.type)}; supported: {', '.join(_SUPPORTED)}"
         )
     origin = np.eye(4) if joint.origin is None else np.asarray(joint.origin, dtype=float)
     axis = np.array([1.0, 0.0, 0.0]) if joint.axis is None else np.asarray(joint.axis, dtype=float)
+    if joint.type == "fixed":  # a fixed joint has no axis: makers write 0 0 0 there (Kinova, Sawyer)
+        axis = np.array([0.0, 0.0, 1.0])
     # Normalised, as the URDF spec asks. yourdfpy does not normalise prismatic axes (it slides by
     # q * |axis|), so a non-unit prismatic axis is the one place the two disagree.
     norm = np.linalg.norm(axis)
     if not np.isfinite(norm) or norm == 0.0:
-        raise RetargetError(f"{config.urdf}: joint {joint.name!r} has axis {axis.tolist()}; it needs a non-zero direction")
+        raise RetargetError(f"{config.urdf}: joint {short_repr(joint.name)} has axis {axis.tolist()}; it needs a non-zero direction")
     axis = axis / norm
     kind = "revolute" if joint.type == "continuous" else joint.type
     column, held = -1, 0.0
@@ -700,7 +825,7 @@ def _make_step(parent: int, origin: np.ndarray, kind: str, axis: np.ndarray, col
 
 def _joint_limit(joint, urdf: Path) -> tuple[float, float]:
     limit = joint.limit
-    return _limit_pair(joint.type, None if limit is None else (limit.lower, limit.upper), f"{urdf}: joint {joint.name!r}")
+    return _limit_pair(joint.type, None if limit is None else (limit.lower, limit.upper), f"{urdf}: joint {short_repr(joint.name)}")
 
 
 def _visuals(model, names: list[str]) -> tuple[Visual, ...]:
@@ -755,12 +880,21 @@ STAND_IN_MIN_LENGTH = 0.01  # metres
 @dataclass(frozen=True)
 class LoadedVisuals:
     """``visuals``: the robot's visuals with every mesh read (``mesh_data`` set), or, where a mesh file
-    is missing or unreadable, a stand-in primitive (``stand_ins`` names those links); ``warnings``:
-    at most one line per kind of problem (missing, unreadable), for the terminal."""
+    is missing, refused, unreadable or unusable, a stand-in primitive (``stand_ins`` names those
+    links); ``warnings``: at most one line per kind of problem, for the terminal."""
 
     visuals: tuple[Visual, ...]
     warnings: tuple[str, ...]
     stand_ins: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class MeshFile:
+    """Where a URDF ``<mesh filename>`` leads: ``path`` (a regular file inside an allowed folder), or
+    None with ``refused`` saying why a file that exists was not opened (None: nothing found)."""
+
+    path: Path | None
+    refused: str | None = None
 
 
 def package_roots(package_paths: Sequence[str | Path] = ()) -> tuple[Path, ...]:
@@ -770,81 +904,136 @@ def package_roots(package_paths: Sequence[str | Path] = ()) -> tuple[Path, ...]:
     return tuple(roots)
 
 
-def resolve_mesh(filename: str, urdf: Path, roots: Sequence[Path]) -> Path | None:
-    """The file a URDF ``<mesh filename>`` names, or None if none of its candidates exists.
+def allowed_mesh_folders(urdf: Path, roots: Sequence[Path]) -> tuple[Path, ...]:
+    """The folders a mesh may be read from (resolved, symlinks followed): the URDF's own folder, the
+    ROS package the URDF lies in (its nearest parent holding a ``package.xml``, so ``../meshes/`` from
+    ``urdf/`` is found), and the package roots. Nothing else is opened, whatever the URDF names."""
+    here = Path(urdf).resolve().parent
+    folders = [here]
+    package = next((p for p in (here, *here.parents) if (p / "package.xml").is_file()), None)
+    if package is not None:
+        folders.append(package)
+    for root in roots:
+        try:
+            folders.append(Path(root).resolve())
+        except (OSError, RuntimeError):  # a symlink loop: that root allows nothing
+            continue
+    return tuple(dict.fromkeys(folders))
+
+
+def resolve_mesh(filename: str, urdf: Path, roots: Sequence[Path]) -> MeshFile:
+    """The file a URDF ``<mesh filename>`` names, confined to ``allowed_mesh_folders``.
 
     ``package://NAME/REST``: ``ROOT/NAME/REST`` for each root (and ``ROOT/REST`` when the root is
     itself the package folder NAME), then a folder named NAME among the URDF's own parents (a
     package checked out as it is: ``NAME/urdf/robot.urdf`` beside ``NAME/meshes/``).
     ``file:///abs/path`` and absolute paths as they are; a relative path is relative to the URDF.
+    A candidate is taken only if, with ``..`` and symlinks resolved, it lies inside an allowed
+    folder (a package's own folder found above the URDF counts as one) and is a regular file:
+    absolute paths elsewhere, ``..`` escapes, symlinks out and device files are ``refused``.
     """
+    urdf = Path(urdf)
+    allowed = list(allowed_mesh_folders(urdf, roots))
     if filename.startswith("package://"):
         package, _, relative = filename[len("package://"):].partition("/")
         candidates = []
         for root in roots:
-            candidates.append(root / package / relative)
-            if root.name == package:
-                candidates.append(root / relative)
-        candidates += [folder / relative for folder in Path(urdf).resolve().parents if folder.name == package]
+            candidates.append(Path(root) / package / relative)
+            if Path(root).name == package:
+                candidates.append(Path(root) / relative)
+        for folder in urdf.resolve().parents:
+            if folder.name == package:
+                candidates.append(folder / relative)
+                allowed.append(folder)
     elif filename.startswith("file://"):
         candidates = [Path(filename[len("file://"):])]
     else:
         path = Path(filename)
-        candidates = [path if path.is_absolute() else Path(urdf).parent / path]
-    return next((c for c in candidates if c.is_file()), None)
+        candidates = [path if path.is_absolute() else urdf.parent / path]
+    refused = None
+    for candidate in candidates:
+        verdict = _confined(candidate, allowed)
+        if verdict is None:
+            return MeshFile(candidate)
+        if verdict != "missing" and refused is None:
+            refused = verdict
+    return MeshFile(None, refused)
+
+
+def _confined(candidate: Path, allowed: Sequence[Path]) -> str | None:
+    """None if ``candidate`` may be read; ``"missing"`` if nothing is there; else why it is refused."""
+    try:
+        if not os.path.lexists(candidate):
+            return "missing"
+        real = candidate.resolve()
+        mode = os.stat(real).st_mode
+    except (OSError, RuntimeError, ValueError):  # a dangling link, a loop, a NUL in the name
+        return "missing"
+    if not any(real == folder or folder in real.parents for folder in allowed):
+        kind = "a symlink" if real != Path(os.path.normpath(candidate.absolute())) else "a path"
+        return f"{kind} outside the URDF's folder, its package and the package roots ({real})"
+    if not stat.S_ISREG(mode):
+        return f"not a regular file ({real})"
+    return None
 
 
 def load_visuals(robot: Robot, package_paths: Sequence[str | Path] = ()) -> LoadedVisuals:
     """Read the robot's mesh visuals (OBJ, STL, DAE, ...) with trimesh; see ``LoadedVisuals``.
 
     A mesh that cannot be found (``package://`` resolved by ``resolve_mesh`` over
-    ``package_roots(package_paths)``) or read is drawn as a stand-in sized from its link's joints
-    (``stand_in``): the run goes on, and the warning says which file, which link and where it looked.
-    Each file is read once, however many links use it.
+    ``package_roots(package_paths)``), is refused (outside the allowed folders, not a regular
+    file), cannot be read, or whose URDF scale makes its vertices overflow, is drawn as a stand-in
+    sized from its link's joints (``stand_in``): the run goes on, and one warning per kind says
+    which file, which link and why. Each file is read once, however many links use it.
     """
     roots = package_roots(package_paths)
     cache: dict[Path, tuple | Exception] = {}
     out: list[Visual] = []
-    missing: list[Visual] = []
-    unreadable: list[tuple[Visual, Path, Exception]] = []
+    problems: dict[str, list[tuple[Visual, str]]] = {"missing": [], "refused": [], "unreadable": [], "unusable": []}
     stand_in_links: set[str] = set()
     for visual in robot.visuals:
         if visual.shape != "mesh" or visual.mesh is None:
             out.append(visual)
             continue
-        path = resolve_mesh(visual.mesh, robot.urdf, roots)
+        found = resolve_mesh(visual.mesh, robot.urdf, roots)
+        path = found.path
         raw = None if path is None else cache.setdefault(path, _read_mesh_or_error(path))
-        if isinstance(raw, tuple):
-            out.append(replace(visual, mesh_data=_placed(raw, visual.origin, np.asarray(visual.size), path)))
+        placed = _placed(raw, visual.origin, np.asarray(visual.size), path) if isinstance(raw, tuple) else None
+        if placed is not None:
+            out.append(replace(visual, mesh_data=placed))
             continue
         if path is None:
-            missing.append(visual)
+            kind, detail = ("refused", found.refused) if found.refused else ("missing", "")
+        elif isinstance(raw, Exception):
+            kind, detail = "unreadable", f"{type(raw).__name__}: {clipped(' '.join(str(raw).split()), 60)}"
         else:
-            unreadable.append((visual, path, raw))  # type: ignore[arg-type]
+            kind, detail = "unusable", f"scale {' '.join(f'{s:g}' for s in visual.size)} makes its vertices overflow"
+        problems[kind].append((visual, detail))
         if visual.link not in stand_in_links:  # one stand-in per link, however many meshes it lacks
             stand_in_links.add(visual.link)
             out.append(stand_in(robot, visual))
-    warnings = []
-    if missing:
-        files = dict.fromkeys(str(v.mesh) for v in missing)
-        first = next(iter(files))
-        links = ", ".join(dict.fromkeys(v.link for v in missing if v.mesh == first))
-        looked = ", ".join(str(r) for r in roots) or "no --package-path or ROS_PACKAGE_PATH given"
-        more = f" and {len(files) - 1} more" if len(files) > 1 else ""
-        warnings.append(
-            f"{robot.urdf}: {len(files)} mesh file(s) not found, drawn as stand-in shapes: {first!r} "
-            f"(link {links}){more}; package:// looked in: {looked} (add --package-path DIR or ROS_PACKAGE_PATH)"
-        )
-    if unreadable:
-        paths = dict.fromkeys(path for _, path, _ in unreadable)
-        _, path, exc = unreadable[0]
-        links = ", ".join(dict.fromkeys(v.link for v, p, _ in unreadable if p == path))
-        more = f" and {len(paths) - 1} more" if len(paths) > 1 else ""
-        warnings.append(
-            f"{robot.urdf}: {len(paths)} mesh file(s) could not be read, drawn as stand-in shapes: {path} "
-            f"(link {links}: {type(exc).__name__}: {clipped(' '.join(str(exc).split()), 60)}){more}"
-        )
+    warnings = [_mesh_warning(robot.urdf, kind, items, roots) for kind, items in problems.items() if items]
     return LoadedVisuals(tuple(out), tuple(warnings), tuple(sorted(stand_in_links)))
+
+
+def _mesh_warning(urdf: Path, kind: str, items: list[tuple[Visual, str]], roots: Sequence[Path]) -> str:
+    """One line for every mesh visual with the same kind of problem: the count, the first file,
+    its links and why; for missing files, where package:// looked."""
+    files = dict.fromkeys(clipped(str(v.mesh), 200) for v, _ in items)
+    first_visual, detail = items[0]
+    first = clipped(str(first_visual.mesh), 200)
+    links = ", ".join(dict.fromkeys(v.link for v, _ in items if clipped(str(v.mesh), 200) == first))
+    more = f" and {len(files) - 1} more" if len(files) > 1 else ""
+    what = {"missing": "not found", "refused": "refused (not opened)", "unreadable": "could not be read",
+            "unusable": "not drawn"}[kind]
+    line = f"{urdf}: {len(files)} mesh file(s) {what}, drawn as stand-in shapes: {first!r} (link {links}"
+    line += f": {detail}){more}" if detail else f"){more}"
+    if kind == "missing":
+        looked = ", ".join(str(r) for r in roots) or "no --package-path or ROS_PACKAGE_PATH given"
+        line += f"; package:// looked in: {looked} (add --package-path DIR or ROS_PACKAGE_PATH)"
+    elif kind == "refused":
+        line += "; meshes are read only inside the URDF's folder, its package and --package-path folders"
+    return line
 
 
 def stand_in(robot: Robot, visual: Visual) -> Visual:
@@ -869,40 +1058,134 @@ def stand_in(robot: Robot, visual: Visual) -> Visual:
 
 
 def _read_mesh_or_error(path: Path) -> tuple | Exception:
-    """``(vertices (V, 3), triangles (T, 3), normals (V, 3), colours (V, 4) uint8 or None)`` in metres,
-    in the mesh file's own frame; or the exception that reading raised (reported, not fatal)."""
+    """``(vertices (V, 3), triangles (T, 3), normals (V, 3), colours (V, 4) uint8 or None, coloured
+    (V,) bool or None)`` in metres, in the mesh file's own frame; or the exception that reading
+    raised (reported, not fatal). Each part of the file (a COLLADA node, an OBJ group) is placed by
+    its scene transform and coloured by ``part_colors``; parts without colours of their own have
+    ``coloured`` False (they take the URDF's colour when drawn)."""
     import trimesh  # with yourdfpy already imported by load_robot; pycollada for .dae
 
     try:
         scene = trimesh.load(str(path), force="scene")
         if scene.units not in (None, "meters", "meter", "m"):
             scene = scene.convert_units("meters")  # COLLADA <unit meter="0.001">
-        mesh = scene.to_geometry()
-        if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+        parts = [g for g in scene.dump(concatenate=False) if isinstance(g, trimesh.Trimesh) and len(g.faces)]
+        if not parts:
             raise ValueError("no triangles in the file")
-        vertices = np.asarray(mesh.vertices, dtype=float)
-        if not np.isfinite(vertices).all():
+        vertices, triangles, normals, colors = [], [], [], []
+        offset = 0
+        for part in parts:
+            v, f, c = part_colors(part)
+            vertices.append(v)
+            triangles.append(f + offset)
+            normals.append(_vertex_normals(v, f, part))
+            colors.append(c)
+            offset += len(v)
+        vertices_all = np.concatenate(vertices).astype(float)
+        if not np.isfinite(vertices_all).all():
             raise ValueError("vertices are not finite")
-        visual = mesh.visual
-        if visual.kind == "texture":
-            visual = visual.to_color()
-        colors = np.asarray(visual.vertex_colors, dtype=np.uint8) if visual.kind in ("vertex", "face") else None
-        return vertices, np.asarray(mesh.faces, dtype=np.uint32), np.asarray(mesh.vertex_normals, dtype=float), colors
+        coloured = np.concatenate([np.full(len(v), c is not None) for v, c in zip(vertices, colors)])
+        rgba = None
+        if coloured.any():
+            rgba = np.concatenate([np.zeros((len(v), 4), np.uint8) if c is None else c for v, c in zip(vertices, colors)])
+        return (vertices_all, np.concatenate(triangles).astype(np.uint32), np.concatenate(normals), rgba,
+                None if rgba is None else coloured)
     except Exception as exc:  # trimesh and pycollada raise many types for damaged files
         return exc
 
 
-def _placed(raw: tuple, origin: np.ndarray, scale: np.ndarray, path: Path) -> MeshData:
-    """Mesh-file coordinates into the link frame: ``origin @ diag(scale) @ v`` (normals by the inverse transpose)."""
-    vertices, triangles, normals, colors = raw
+def _vertex_normals(vertices: np.ndarray, faces: np.ndarray, part) -> np.ndarray:
+    """The part's vertex normals; recomputed when ``part_colors`` split its vertices per face."""
+    if len(vertices) == len(part.vertices):
+        return np.asarray(part.vertex_normals, dtype=float)
+    import trimesh
+
+    return np.asarray(trimesh.Trimesh(vertices, faces, process=False).vertex_normals, dtype=float)
+
+
+def part_colors(part) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """``(vertices (V, 3), faces (T, 3), colours (V, 4) uint8 or None)`` of one trimesh part: the one
+    place that turns every shape of trimesh's visuals into per-vertex RGBA.
+
+    - ``ColorVisuals`` with per-vertex colours: as they are; one RGBA for the whole part (what
+      trimesh returns for a single colour, shape ``(4,)``): repeated on every vertex.
+    - ``ColorVisuals`` with per-face colours: one colour on every face, repeated on every vertex;
+      faces of different colours get vertices of their own (one per corner), so no colour bleeds
+      into a neighbouring face.
+    - ``TextureVisuals`` (COLLADA and OBJ materials; franka_description's DAE visuals): reduced to one
+      colour, the material's colour (PBR ``baseColorFactor``, simple ``diffuse``) times the mean
+      colour of its texture image if it has one.
+    - Nothing defined (an STL, an OBJ without a material, a DAE triangle set with no material):
+      None, so the URDF's ``<material>`` colours it, as RViz does.
+    """
+    vertices = np.asarray(part.vertices, dtype=float)
+    faces = np.asarray(part.faces, dtype=np.int64)
+    visual = part.visual
+    kind = getattr(visual, "kind", None)
+    if kind == "texture":
+        color = _material_color(getattr(visual, "material", None))
+        return vertices, faces, None if color is None else np.tile(color, (len(vertices), 1))
+    if kind == "face":
+        face_colors = _rgba_rows(visual.face_colors, len(faces))
+        if face_colors is None:
+            return vertices, faces, None
+        if (face_colors == face_colors[:1]).all():
+            return vertices, faces, np.tile(face_colors[0], (len(vertices), 1))
+        corners = np.arange(faces.size).reshape(faces.shape)
+        return vertices[faces.reshape(-1)], corners, np.repeat(face_colors, 3, axis=0)
+    if kind == "vertex":
+        return vertices, faces, _rgba_rows(visual.vertex_colors, len(vertices))
+    return vertices, faces, None
+
+
+def _rgba_rows(colors, count: int) -> np.ndarray | None:
+    """``(count, 4)`` uint8 RGBA from what trimesh holds: ``(4,)``/``(3,)`` one colour, or rows of 3 or 4."""
+    array = np.asarray(colors)
+    if array.ndim == 1 and array.shape[0] in (3, 4):
+        array = array[None, :]
+    if array.ndim != 2 or array.shape[1] not in (3, 4) or len(array) not in (1, count):
+        return None
+    if array.shape[1] == 3:
+        array = np.concatenate([array, np.full((len(array), 1), 255, dtype=array.dtype)], axis=1)
+    return np.ascontiguousarray(np.broadcast_to(array.astype(np.uint8), (count, 4)))
+
+
+def _material_color(material) -> np.ndarray | None:
+    """One RGBA (uint8) for a trimesh material: its colour times its texture image's mean colour."""
+    if material is None:
+        return None
+    factor = getattr(material, "baseColorFactor", None)
+    image = getattr(material, "baseColorTexture", None)
+    if factor is None and image is None:  # a SimpleMaterial (OBJ .mtl): diffuse and image
+        factor, image = getattr(material, "diffuse", None), getattr(material, "image", None)
+    if factor is None and image is None:
+        return None
+    color = np.full(4, 255.0) if factor is None else np.asarray(_rgba_rows(factor, 1)[0], dtype=float)
+    if image is not None:
+        try:
+            pixels = np.asarray(image.convert("RGBA"), dtype=float).reshape(-1, 4)
+            color = color * pixels.mean(axis=0) / 255.0
+        except Exception:  # an image PIL cannot convert: the material colour alone
+            pass
+    return np.clip(np.round(color), 0, 255).astype(np.uint8)
+
+
+def _placed(raw: tuple, origin: np.ndarray, scale: np.ndarray, path: Path) -> MeshData | None:
+    """Mesh-file coordinates into the link frame: ``origin @ diag(scale) @ v`` (normals by the inverse
+    transpose). None if the result is not finite in float32 (a finite scale such as 1e308 that
+    overflows the vertices): nothing non-finite reaches a recording."""
+    vertices, triangles, normals, colors, coloured = raw
     R, t = origin[:3, :3], origin[:3, 3]
-    placed = (vertices * scale) @ R.T + t
-    turned = (normals / np.where(scale == 0, 1.0, scale)) @ R.T
-    turned /= np.maximum(np.linalg.norm(turned, axis=1, keepdims=True), 1e-12)
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        placed = ((vertices * scale) @ R.T + t).astype(np.float32)
+        turned = (normals / np.where(scale == 0, 1.0, scale)) @ R.T
+        turned /= np.maximum(np.linalg.norm(turned, axis=1, keepdims=True), 1e-12)
+        turned = turned.astype(np.float32)
+    if not (np.isfinite(placed).all() and np.isfinite(turned).all()):
+        return None
     if np.prod(scale) < 0:  # a mirroring scale turns the triangles inside out: restore their winding
         triangles = triangles[:, ::-1]
-    return MeshData(placed.astype(np.float32), np.ascontiguousarray(triangles), turned.astype(np.float32),
-                    colors, path)
+    return MeshData(placed, np.ascontiguousarray(triangles), turned, colors, path, coloured)
 
 
 def _with_body_frame(robot: Robot, config: RobotConfig) -> Robot:

@@ -22,6 +22,7 @@ from .. import __version__
 from ..errors import RetargetError
 from .paths import bundled_sample_fallback
 from .common import BVH_SCALE, JOINT_MAP, USER, examples_option, package_path_option, read_options, strict_option
+from .common import XACRO_ARG
 
 DEFAULT_MODEL = Path("model.yaml")
 MAX_JSON_EVENTS = 200  # the recording has them all; JSON lists the first ones and the total
@@ -58,6 +59,7 @@ def run(
     joint_map: Optional[str] = JOINT_MAP,
     user: Optional[int] = USER,
     strict: bool = strict_option(),
+    xacro_arg: Optional[List[str]] = XACRO_ARG,
 ) -> None:
     """Replay a session: robot trajectories, skeleton, joint plots, examples and clamp events in one .rrd.
 
