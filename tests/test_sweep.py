@@ -52,6 +52,17 @@ def corpus(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return folder
 
 
+def _scheduler_address(info: Path, deadline: float) -> str:
+    """The address in dask's scheduler file, once it is whole: the scheduler creates the file before
+    it writes it, so on a loaded machine it can be read empty (seen: JSONDecodeError at char 0)."""
+    while time.monotonic() < deadline:
+        try:
+            return json.loads(info.read_text())["address"]
+        except (FileNotFoundError, ValueError, KeyError):
+            time.sleep(0.1)
+    raise TimeoutError(f"dask scheduler wrote no address to {info} within 60 s")
+
+
 @pytest.fixture(scope="module")
 def scheduler(tmp_path_factory: pytest.TempPathFactory):
     """A `dask scheduler` and one `dask worker` on the loopback address; yields the address."""
@@ -63,10 +74,7 @@ def scheduler(tmp_path_factory: pytest.TempPathFactory):
                                "--port", "0", "--no-dashboard", "--scheduler-file", str(info)],
                               stdout=log, stderr=log, env=env, cwd=folder)]
     try:
-        deadline = time.monotonic() + 60
-        while not info.is_file() and time.monotonic() < deadline:
-            time.sleep(0.1)
-        address = json.loads(info.read_text())["address"]
+        address = _scheduler_address(info, deadline=time.monotonic() + 60)
         procs.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
                                        "--nworkers", "1", "--no-nanny", "--no-dashboard", "--host", "127.0.0.1"],
                                       stdout=log, stderr=log, env=env, cwd=folder))
