@@ -32,6 +32,8 @@ COMMANDS: dict[str, tuple[str, str, str | None]] = {
     "sweep": ("sweep", "Run compare-kernels over a corpus of sessions on Dask (local or a cluster); write Parquet.",
               "EPILOG"),
     "convert": ("convert", "Write any readable session (.mcap, .bag, .db3, .bvh) as this project's native MCAP.", None),
+    "export": ("export", "Export the robot's joint trajectory within its limits: ROS bags/MCAP, CSV, Parquet, LeRobot.",
+               None),
 }
 
 

@@ -100,6 +100,8 @@ class RobotConfig:
     kernel: KernelDefaults
     max_joint_speed: float  # rad/s; replay reports faster jumps between frames
     session: SessionDefaults = field(default_factory=SessionDefaults)
+    # rad/s^2; `retarget export` keeps every joint's acceleration within it (None: not limited)
+    max_joint_acceleration: float | None = None
 
     def prior(self, name: str) -> PriorSpec:
         if name not in self.priors:
@@ -355,8 +357,11 @@ def _validate(raw: dict[str, Any], path: Path) -> RobotConfig:
     if not isinstance(default_prior, str) or default_prior not in priors:
         raise RetargetError(f"{where}: 'default_prior' {short_repr(default_prior)} is not a prior; valid: {', '.join(priors)}")
     limits = raw.get("limits", {}) or {}
-    _reject_unknown(limits, {"max_joint_speed"}, where, "limits.")
+    _reject_unknown(limits, {"max_joint_speed", "max_joint_acceleration"}, where, "limits.")
     max_speed = _positive(limits.get("max_joint_speed", 3.0), where, "limits.max_joint_speed")
+    max_accel = limits.get("max_joint_acceleration")
+    if max_accel is not None:
+        max_accel = _positive(max_accel, where, "limits.max_joint_acceleration")
     return RobotConfig(
         name=str(raw["name"]),
         path=path,
@@ -374,6 +379,7 @@ def _validate(raw: dict[str, Any], path: Path) -> RobotConfig:
         kernel=_validate_kernel(raw.get("kernel", {}) or {}, where),
         max_joint_speed=max_speed,
         session=_validate_session(raw.get("session", {}) or {}, where),
+        max_joint_acceleration=max_accel,
     )
 
 

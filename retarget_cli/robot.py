@@ -156,6 +156,28 @@ def joint_limits(config: RobotConfig) -> np.ndarray:
     return check_urdf(config).limits
 
 
+def joint_velocity_limits(config: RobotConfig) -> np.ndarray:
+    """``(n,)`` rad/s (m/s for prismatic joints): each arm joint's URDF ``<limit velocity>``; ``inf``
+    where the URDF gives none, or 0 (URDF's default, which no maker means as "never moves").
+
+    Read after ``check_urdf`` has validated the file; a velocity that is not a number is a one-line error.
+    """
+    check_urdf(config)
+    joints = _named_elements(_strict_xml(config.urdf), "joint", config.urdf)
+    speeds = np.full(len(config.arm_joints), np.inf)
+    for i, name in enumerate(config.arm_joints):
+        limit = joints[name].find("limit")
+        text = None if limit is None else limit.get("velocity")
+        try:
+            value = np.inf if text is None else float(text)
+        except ValueError:
+            raise RetargetError(f"{config.urdf}: joint {name!r}: <limit velocity> {text!r} is not a number") from None
+        if np.isnan(value) or value < 0:
+            raise RetargetError(f"{config.urdf}: joint {name!r}: <limit velocity> {text!r} must be >= 0")
+        speeds[i] = value if value > 0 else np.inf
+    return speeds
+
+
 def _named_elements(root: ET.Element, tag: str, urdf: Path) -> dict[str, ET.Element]:
     """The robot's direct ``<link>``/``<joint>`` children by name (not ``<transmission><joint>``)."""
     out: dict[str, ET.Element] = {}

@@ -171,9 +171,8 @@ def _made_for(model: Any, config: Any) -> bool:
     return model.robot.name == config.name or tuple(model.robot.joint_names) == tuple(config.arm_joints)
 
 
-def _replay(inputs: _Inputs, prior_only: bool, stepwise: bool) -> tuple[Any, Any]:
-    """Arm angles, predictions, plan and link poses (numpy; the robot is loaded here)."""
-    from .. import replay as plan_mod
+def _prepare(inputs: _Inputs, prior_only: bool, stepwise: bool) -> tuple[Any, Any, dict[str, Any], str, Any, list[str]]:
+    """The robot (loaded here), arm angles, predictors, primary name, examples and notes of a replay."""
     from ..robot import load_robot
     from ..skeleton import arm_angles
 
@@ -188,6 +187,29 @@ def _replay(inputs: _Inputs, prior_only: bool, stepwise: bool) -> tuple[Any, Any
                      "the examples shown are this log's")
     predictors, primary, examples, note = _functions(inputs, angles.values, prior_only, stepwise)
     notes += [note] if note else []
+    return robot, angles, predictors, primary, examples, notes
+
+
+def commanded_plan(inputs: _Inputs, prior_only: bool, stepwise: bool) -> tuple[Any, Any, Any, list[str]]:
+    """``(plan, angles, robot, notes)``: replay's plan (``replay.plan_replay``: gaps held, clamped) of
+    the one trajectory a replay with these options shows solid (``--stepwise``: the stepwise one),
+    without the link poses. ``retarget export`` writes ``plan.main.commanded``."""
+    from .. import replay as plan_mod
+
+    robot, angles, predictors, primary, examples, notes = _prepare(inputs, prior_only, stepwise)
+    primary = "stepwise" if stepwise and "stepwise" in predictors else primary
+    times = inputs.log.times_ns
+    count = 0 if examples is None else int(np.count_nonzero(~np.asarray(examples[3], dtype=bool)))
+    plan = plan_mod.plan_replay(times, {primary: predictors[primary](angles.values, times)}, inputs.config.arm_joints,
+                                robot.limits, inputs.config.max_joint_speed, primary, examples=count)
+    return plan, angles, robot, notes
+
+
+def _replay(inputs: _Inputs, prior_only: bool, stepwise: bool) -> tuple[Any, Any]:
+    """Arm angles, predictions, plan and link poses (numpy; the robot is loaded here)."""
+    from .. import replay as plan_mod
+
+    robot, angles, predictors, primary, examples, notes = _prepare(inputs, prior_only, stepwise)
     result = plan_mod.build_replay(
         inputs.log.times_ns, angles.values, predictors, primary, inputs.config.arm_joints, robot.limits,
         inputs.config.max_joint_speed, robot.link_translations_quaternions, examples,
