@@ -75,6 +75,8 @@ def run(
         raise RetargetError("--prior-only exports the untrained prior: it cannot be combined with --stepwise")
     if not topic.startswith("/") or len(topic) < 2:
         raise RetargetError(f"--topic {topic!r}: a ROS topic name starts with '/', e.g. /joint_states")
+    if rate is not None and not (np.isfinite(rate) and 0 < rate <= 1e6):
+        raise RetargetError(f"--rate {rate:g}: give a positive rate in Hz (at most 1e6)")
     from ..export import resolve_format
 
     kind = resolve_format(out, fmt)
@@ -140,6 +142,33 @@ def _export_one(path: Path | None, model: Path | None, config: str | None, prior
     track = build_track(str(inputs.session_path), plan.times_ns, plan.main, angles.values, plan.joint_names,
                         limits, chosen)
     return {"inputs": inputs, "plan": plan, "track": track, "rate": chosen}
+
+
+def check_export_target(out: Path) -> None:
+    """``retarget replay --export OUT``: the format from OUT's extension, checked before the replay runs."""
+    from ..export import resolve_format
+
+    _check_out(out, resolve_format(out, None))
+
+
+def export_replay(out: Path, inputs: Any, plan: Any, robot: Any, json_out: bool) -> None:
+    """``retarget replay --export OUT``: the replay's own solid trajectory, exported as `retarget export` would."""
+    from ..console import console
+    from ..export import resolve_format, write
+    from ..export.trajectory import build_track, robot_limits
+    from ..skeleton import arm_angles
+
+    kind = resolve_format(out, None)
+    angles = arm_angles(inputs.log, inputs.config, robot.limits)
+    rate = nominal_rate(plan.times_ns) if kind == "lerobot" else None
+    track = build_track(str(inputs.session_path), plan.times_ns, plan.main, angles.values, plan.joint_names,
+                        robot_limits(inputs.config, robot.limits), rate)
+    exported = [{"inputs": inputs, "plan": plan, "track": track, "rate": rate}]
+    text = f"follow the operator's {inputs.config.operator_arm} arm ({inputs.config.name})"
+    write(kind, out, [track], export_provenance(exported, kind, rate, text), fps=rate, task=text,
+          robot_type=inputs.config.name)
+    print_summary(exported, out, kind, json_out)
+    console(json_out).print(f"wrote {out} ({kind})", markup=False, highlight=False)
 
 
 def nominal_rate(times_ns: np.ndarray) -> float:

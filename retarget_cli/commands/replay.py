@@ -53,6 +53,10 @@ def run(
         "the replayed function's joint values at the nearest frame with arm angles, to edit into the pose you "
         "want, and the `retarget train` command that retrains with it."),
     package_path: Optional[List[Path]] = package_path_option(),
+    export: Optional[Path] = typer.Option(
+        None, "--export", metavar="OUT", show_default=False,
+        help="Also write the solid robot's trajectory as `retarget export` does (format told by the extension: .mcap "
+        ".db3 .bag .csv .parquet), within the robot's limits; see `retarget export --help` for the other options."),
     json_out: bool = typer.Option(False, "--json", help="Print the summary as JSON on stdout (tables go to stderr)."),
     bvh_scale: Optional[str] = BVH_SCALE,
     user: Optional[int] = USER,
@@ -71,6 +75,10 @@ def run(
     from .common import parse_drop
 
     check_output(out, "--out", "run.rrd")
+    if export is not None:
+        from .export import check_export_target
+
+        check_export_target(export)
     inputs = _resolve(session, model, config, prior_only, stepwise, parse_drop(drop), examples_file, read_options(bvh_scale, user), strict)
     result, robot = _replay(inputs, prior_only, stepwise)
     suggestions = _suggestions(inputs, result, suggest or (), prior_only)
@@ -87,6 +95,10 @@ def run(
     _print_summary(result, out, size, print_table, json_out, used)
     if suggestions is not None:
         console(json_out).print(suggestions.text(), markup=False, highlight=False, soft_wrap=True)
+    if export is not None:
+        from .export import export_replay
+
+        export_replay(export, inputs, result.plan, robot, json_out)
     if json_out:
         payload = _payload(result, out, size, provenance)
         if suggestions is not None:

@@ -101,7 +101,7 @@ def sample_times(times_ns: np.ndarray, rate_hz: float | None) -> np.ndarray:
     if rate_hz is None:
         return times_ns.copy()
     if not (np.isfinite(rate_hz) and rate_hz > 0):
-        raise RetargetError(f"--rate {rate_hz}: give a positive rate in Hz")
+        raise RetargetError(f"--rate {rate_hz:g}: give a positive rate in Hz")
     span = int(times_ns[-1] - times_ns[0])
     count = int(np.floor(span * rate_hz / 1e9 + 1e-9)) + 1
     if count > 50_000_000:
@@ -229,17 +229,19 @@ def follow_within_limits(t: np.ndarray, q: np.ndarray, vmax: float, amax: float)
 
 
 def _target_speeds(q: np.ndarray, t: np.ndarray, vmax: float, second_order: bool) -> np.ndarray:
-    """The speed to arrive at each commanded sample with: the command's central difference, clipped to
-    ``vmax``; 0 next to a step faster than ``vmax`` (a jump has no speed to match) and at the ends."""
+    """The speed to arrive at each commanded sample with: the command's central difference; beside
+    a step faster than ``vmax`` (a jump has no speed to match) the other side's step alone, 0 between
+    two such steps and at the ends; clipped to ``vmax``. All 0 for a speed-only follower."""
     speeds = np.zeros_like(q, dtype=float)
     if not second_order or q.shape[0] < 3:
         return speeds
-    speeds[1:-1] = (q[2:] - q[:-2]) / (t[2:] - t[:-2])
-    step = np.abs(np.diff(q) / np.diff(t)) > vmax
-    near_jump = np.zeros(q.shape[0], dtype=bool)
-    near_jump[:-1] |= step
-    near_jump[1:] |= step
-    speeds[near_jump] = 0.0
+    step = np.diff(q) / np.diff(t)  # (S-1,)
+    fast = np.abs(step) > vmax
+    before, after = step[:-1], step[1:]  # the steps into and out of samples 1..S-2
+    fast_before, fast_after = fast[:-1], fast[1:]
+    central = (q[2:] - q[:-2]) / (t[2:] - t[:-2])
+    inner = np.where(fast_before, np.where(fast_after, 0.0, after), np.where(fast_after, before, central))
+    speeds[1:-1] = inner
     return np.clip(speeds, -vmax, vmax)
 
 
