@@ -82,6 +82,9 @@ def run(
     kind = resolve_format(out, fmt)
     _check_out(out, kind)
     paths = list(sessions or [None])
+    for path in paths:
+        if path is not None and Path(path).exists() and Path(path).resolve() == Path(out).resolve():
+            raise RetargetError(f"--out {out}: is the session being exported; give another name")
     if len(paths) > 1 and kind != "lerobot":
         raise RetargetError(f"--format {kind} holds one session; {len(paths)} given (a corpus goes to --format lerobot)")
     exported = [_export_one(path, model, config, prior_only, stepwise, rate, kind, bvh_scale, user, strict, json_out)

@@ -184,7 +184,13 @@ def violations(q: np.ndarray, t: np.ndarray, vmax: float, amax: float) -> np.nda
 
 def follow_within_limits(t: np.ndarray, q: np.ndarray, vmax: float, amax: float) -> np.ndarray:
     """Step 2 of the module docstring for one joint: ``q`` ``(S,)`` commanded at ``t`` ``(S,)`` seconds;
-    returns the followed positions ``(S,)`` (``q`` itself where nothing violates)."""
+    returns the followed positions ``(S,)`` (``q`` itself where nothing violates).
+
+    The follower starts at the first violating index ``s`` from the output's own state there (its
+    position, the speed of the step into it, zero acceleration), and hands back to the command at a
+    sample ``e`` once it is on the command at ``e - 1`` and ``e`` and index ``e - 1`` violates nothing:
+    from there on the steps and accelerations are the command's own, which are within the bounds.
+    """
     bad = violations(q, t, vmax, amax)
     out = q.astype(float, copy=True)
     if bad.size == 0:
@@ -195,36 +201,36 @@ def follow_within_limits(t: np.ndarray, q: np.ndarray, vmax: float, amax: float)
     inp.max_velocity = [float(vmax)]
     inp.max_acceleration = [float(amax)]
     inp.max_jerk = [float("inf")]
-    inp.current_acceleration = [0.0]
     inp.target_acceleration = [0.0]
-    h = np.diff(t)
-    target_speed = _target_speeds(q, t, vmax, np.isfinite(amax))
-    S = q.shape[0]
-    pointer = 0
+    is_bad = np.zeros(q.shape[0], dtype=bool)
+    is_bad[bad] = True
+    h, command, speeds = np.diff(t).tolist(), q.tolist(), _target_speeds(q, t, vmax, np.isfinite(amax)).tolist()
+    flags, followed = is_bad.tolist(), out.tolist()
+    ok = (Result.Working, Result.Finished)
+    S, tolerance, pointer = q.shape[0], REJOIN_TOLERANCE, 0
     while True:
-        after = bad[bad >= pointer]
-        if after.size == 0:
-            return out
-        s = int(after[0])
-        v = 0.0 if s == 0 else float(np.clip((out[s] - out[s - 1]) / h[s - 1], -vmax, vmax))
+        index = int(np.searchsorted(bad, pointer))
+        if index == bad.size:
+            return np.asarray(followed)
+        s = int(bad[index])
+        p = followed[s]
+        v = 0.0 if s == 0 else min(max((followed[s] - followed[s - 1]) / h[s - 1], -vmax), vmax)
         a = 0.0
-        p = float(out[s])
         pointer = S
         for k in range(s, S - 1):  # only over the samples being followed, not the whole session
             inp.current_position, inp.current_velocity, inp.current_acceleration = [p], [v], [a]
-            inp.target_position, inp.target_velocity = [float(q[k + 1])], [float(target_speed[k + 1])]
-            inp.minimum_duration = float(h[k])
+            inp.target_position, inp.target_velocity = [command[k + 1]], [speeds[k + 1]]
+            inp.minimum_duration = h[k]
             result = otg.calculate(inp, plan)
-            if result not in (Result.Working, Result.Finished):
+            if result not in ok:
                 raise RetargetError(f"export: Ruckig could not plan sample {k} ({result}); limits {vmax:g} rad/s, "
                                     f"{amax:g} rad/s^2")
-            (p,), (v,), (a,) = plan.at_time(float(h[k]))
-            out[k + 1] = p
-            e = k + 1
-            if (abs(out[e] - q[e]) <= REJOIN_TOLERANCE and abs(out[e - 1] - q[e - 1]) <= REJOIN_TOLERANCE
-                    and not np.any(bad == e - 1) and e - 1 > s):
-                out[e - 1:e + 1] = q[e - 1:e + 1]
-                pointer = e
+            (p,), (v,), (a,) = plan.at_time(h[k])
+            followed[k + 1] = p
+            if (k > s and abs(p - command[k + 1]) <= tolerance and abs(followed[k] - command[k]) <= tolerance
+                    and not flags[k]):
+                followed[k], followed[k + 1] = command[k], command[k + 1]
+                pointer = k + 1
                 break
 
 

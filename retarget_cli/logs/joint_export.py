@@ -10,6 +10,10 @@ each point from the first sample). Provenance: MCAP's metadata record ``retarget
 (string values; ``provenance`` is its JSON); rosbag2 and ROS 1 bags a ``std_msgs/String`` message
 on ``/retarget/provenance`` with the same JSON at the first sample's time (rosbag2 folders also
 in ``metadata.yaml``'s ``custom_data``). Files are written to a temporary path and renamed.
+
+The JointState messages of a whole trajectory are serialised at once with numpy
+(``joint_state_messages``: mcap_ros2's per-message encoder costs about 200 us a message, most of an
+hour's export); the one JointTrajectory message goes through rosbags' serialisers.
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import struct
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -69,30 +74,101 @@ def _points(times_ns: np.ndarray, positions: np.ndarray) -> list[tuple[list[floa
     return list(zip(positions.tolist(), (offsets // _NS).tolist(), (offsets % _NS).tolist()))
 
 
+# ----------------------------------------------------------------------------- serialisation, vectorised
+
+
+def joint_state_messages(times_ns: np.ndarray, positions: np.ndarray, joint_names: tuple[str, ...],
+                         ros1: bool = False) -> np.ndarray:
+    """Every sample's ``sensor_msgs/JointState`` serialised at once: ``(S, L)`` uint8, one row per message.
+
+    The messages differ only in their stamp (and ROS 1's ``header.seq``) and positions, so one
+    template is laid out (ROS 2: CDR little endian with its 4-byte encapsulation header, alignment
+    counted after it; ROS 1: packed little endian) and those fields are written into a tiled copy.
+    ``frame_id`` is empty, ``velocity`` and ``effort`` are empty arrays. The tests decode these bytes
+    with mcap_ros2's and rosbags' own deserialisers.
+    """
+    template, seq_at, stamp_at, position_at = (_ros1_layout if ros1 else _cdr_layout)(joint_names)
+    S, n = positions.shape
+    rows = np.tile(np.frombuffer(template, dtype=np.uint8), (S, 1))
+    times = np.asarray(times_ns, dtype=np.int64)
+    stamps = np.empty((S, 2), dtype="<u4")  # sec (int32 in ROS 2, uint32 in ROS 1; both >= 0 here), nanosec
+    stamps[:, 0] = times // _NS
+    stamps[:, 1] = times % _NS
+    rows[:, stamp_at:stamp_at + 8] = stamps.view(np.uint8).reshape(S, 8)
+    if seq_at is not None:
+        rows[:, seq_at:seq_at + 4] = np.arange(S, dtype="<u4").view(np.uint8).reshape(S, 4)
+    rows[:, position_at:position_at + 8 * n] = np.ascontiguousarray(positions, dtype="<f8").view(np.uint8).reshape(S, 8 * n)
+    return rows
+
+
+def _cdr_layout(joint_names: tuple[str, ...]) -> tuple[bytes, None, int, int]:
+    body = bytearray()
+
+    def align(size: int) -> None:
+        body.extend(b"\0" * ((-len(body)) % size))
+
+    stamp_at = len(body)
+    body += b"\0" * 8  # builtin_interfaces/Time: int32 sec, uint32 nanosec
+    body += struct.pack("<I", 1) + b"\0"  # frame_id "": length 1 with its NUL
+    align(4)
+    body += struct.pack("<I", len(joint_names))
+    for name in joint_names:
+        align(4)
+        text = name.encode()
+        body += struct.pack("<I", len(text) + 1) + text + b"\0"
+    align(4)
+    body += struct.pack("<I", len(joint_names))
+    align(8)
+    position_at = len(body)
+    body += b"\0" * (8 * len(joint_names))
+    for _ in ("velocity", "effort"):
+        align(4)
+        body += struct.pack("<I", 0)
+    return b"\x00\x01\x00\x00" + bytes(body), None, 4 + stamp_at, 4 + position_at
+
+
+def _ros1_layout(joint_names: tuple[str, ...]) -> tuple[bytes, int, int, int]:
+    body = bytearray(struct.pack("<I", 0))  # header.seq
+    body += b"\0" * 8  # time: uint32 secs, uint32 nsecs
+    body += struct.pack("<I", 0)  # frame_id "" (ROS 1 strings carry no NUL)
+    body += struct.pack("<I", len(joint_names))
+    for name in joint_names:
+        text = name.encode()
+        body += struct.pack("<I", len(text)) + text
+    body += struct.pack("<I", len(joint_names))
+    position_at = len(body)
+    body += b"\0" * (8 * len(joint_names))
+    body += struct.pack("<I", 0) + struct.pack("<I", 0)  # velocity[], effort[]
+    return bytes(body), 0, 4, position_at
+
+
 # ----------------------------------------------------------------------------- MCAP (ROS 2)
 
 
 def write_mcap(path: Path, times_ns: np.ndarray, positions: np.ndarray, joint_names: tuple[str, ...],
                provenance: dict[str, Any], topic: str = "/joint_states", trajectory: bool = False) -> None:
-    """ROS 2 ``sensor_msgs/msg/JointState`` messages in MCAP (cdr), zstd chunks."""
-    from mcap.writer import CompressionType
-    from mcap_ros2.writer import Writer
+    """ROS 2 ``sensor_msgs/msg/JointState`` messages in MCAP (``cdr``, schema ``ros2msg``), zstd chunks."""
+    from mcap.writer import CompressionType, Writer
 
-    names = list(joint_names)
-    secs, nsecs = _stamps(times_ns)
+    messages = joint_state_messages(times_ns, positions, joint_names)
     times = np.asarray(times_ns, dtype=np.int64).tolist()
     with atomic_output(path) as tmp, open(tmp, "wb") as stream:
         writer = Writer(stream, compression=CompressionType.ZSTD)
+        writer.start(profile="ros2", library=f"retarget {provenance.get('tool', '')}".strip())
         writer.add_metadata(METADATA_NAME, _metadata(provenance))
-        schema = writer.register_msgdef(schemas.JOINT_STATE, schemas.JOINT_STATE_MSGDEF)
+        schema = writer.register_schema(schemas.JOINT_STATE, "ros2msg", schemas.JOINT_STATE_MSGDEF.encode())
+        channel = writer.register_channel(topic, "cdr", schema)
         if trajectory:
-            trajectory_schema = writer.register_msgdef(JOINT_TRAJECTORY, JOINT_TRAJECTORY_MSGDEF)
-            writer.write_message(TRAJECTORY_TOPIC, trajectory_schema, _trajectory_dict(times_ns, positions, names),
-                                 log_time=times[0], publish_time=times[0], sequence=0)
-        for k, (row, t) in enumerate(zip(positions.tolist(), times)):
-            message = {"header": {"stamp": {"sec": secs[k], "nanosec": nsecs[k]}, "frame_id": ""},
-                       "name": names, "position": row, "velocity": [], "effort": []}
-            writer.write_message(topic, schema, message, log_time=t, publish_time=t, sequence=k)
+            from rosbags.typesys import Stores, get_typestore
+
+            store = get_typestore(Stores.ROS2_HUMBLE)
+            whole = writer.register_schema(JOINT_TRAJECTORY, "ros2msg", JOINT_TRAJECTORY_MSGDEF.encode())
+            data = store.serialize_cdr(_trajectory_msg(store, False, times_ns, positions, list(joint_names)), JOINT_TRAJECTORY)
+            writer.add_message(writer.register_channel(TRAJECTORY_TOPIC, "cdr", whole), log_time=times[0],
+                               data=bytes(data), publish_time=times[0], sequence=0)
+        add = writer.add_message
+        for k, t in enumerate(times):
+            add(channel, log_time=t, data=messages[k].tobytes(), publish_time=t, sequence=k)
         writer.finish()
 
 
@@ -108,16 +184,6 @@ def _metadata(provenance: dict[str, Any]) -> dict[str, str]:
     sessions = provenance.get("sessions") or []
     record["session_sha256"] = ",".join(str(s.get("sha256", "")) for s in sessions)
     return record
-
-
-def _trajectory_dict(times_ns: np.ndarray, positions: np.ndarray, names: list[str]) -> dict[str, Any]:
-    sec, nsec = _stamps(times_ns[:1])
-    return {
-        "header": {"stamp": {"sec": sec[0], "nanosec": nsec[0]}, "frame_id": ""},
-        "joint_names": names,
-        "points": [{"positions": row, "velocities": [], "accelerations": [], "effort": [],
-                    "time_from_start": {"sec": s, "nanosec": ns}} for row, s, ns in _points(times_ns, positions)],
-    }
 
 
 # ----------------------------------------------------------------------------- bags (rosbags)
@@ -151,40 +217,35 @@ def write_bag(path: Path, kind: str, times_ns: np.ndarray, positions: np.ndarray
 
 def _fill_bag(writer, store, serialize, kind: str, times_ns, positions, joint_names, text: str, topic: str,
               trajectory: bool) -> None:
-    types = store.types
-    Header, Time = types["std_msgs/msg/Header"], types["builtin_interfaces/msg/Time"]
-    JointState, String = types["sensor_msgs/msg/JointState"], types["std_msgs/msg/String"]
     ros1 = kind == "ros1"
-    names = list(joint_names)
-    empty = np.zeros(0, dtype=np.float64)
-    secs, nsecs = _stamps(times_ns)
+    messages = joint_state_messages(times_ns, positions, joint_names, ros1=ros1)
     times = np.asarray(times_ns, dtype=np.int64).tolist()
-
-    def header(k: int, sec: int, nsec: int):
-        return Header(seq=k, stamp=Time(sec=sec, nanosec=nsec), frame_id="") if ros1 else \
-            Header(stamp=Time(sec=sec, nanosec=nsec), frame_id="")
-
     writer.open()
     try:
         if not ros1:
             writer.set_custom_data("retarget_export", text)
         provenance = writer.add_connection(PROVENANCE_TOPIC, "std_msgs/msg/String", typestore=store)
-        writer.write(provenance, times[0], serialize(String(data=text), "std_msgs/msg/String"))
+        writer.write(provenance, times[0], serialize(store.types["std_msgs/msg/String"](data=text), "std_msgs/msg/String"))
         if trajectory:
             connection = writer.add_connection(TRAJECTORY_TOPIC, JOINT_TRAJECTORY, typestore=store)
-            writer.write(connection, times[0], serialize(_trajectory_msg(types, header(0, secs[0], nsecs[0]), names,
-                                                                         times_ns, positions), JOINT_TRAJECTORY))
+            message = _trajectory_msg(store, ros1, times_ns, positions, list(joint_names))
+            writer.write(connection, times[0], serialize(message, JOINT_TRAJECTORY))
         connection = writer.add_connection(topic, "sensor_msgs/msg/JointState", typestore=store)
+        write = writer.write
         for k, t in enumerate(times):
-            message = JointState(header=header(k, secs[k], nsecs[k]), name=names,
-                                 position=np.ascontiguousarray(positions[k], dtype=np.float64), velocity=empty, effort=empty)
-            writer.write(connection, t, serialize(message, "sensor_msgs/msg/JointState"))
+            write(connection, t, messages[k].tobytes())
     finally:
         writer.close()
 
 
-def _trajectory_msg(types, header, names: list[str], times_ns: np.ndarray, positions: np.ndarray):
+def _trajectory_msg(store, ros1: bool, times_ns: np.ndarray, positions: np.ndarray, names: list[str]):
+    """One ``trajectory_msgs/JointTrajectory`` of every sample (rosbags' message types)."""
+    types = store.types
     Point, Duration = types["trajectory_msgs/msg/JointTrajectoryPoint"], types["builtin_interfaces/msg/Duration"]
+    Header, Time = types["std_msgs/msg/Header"], types["builtin_interfaces/msg/Time"]
+    (sec,), (nsec,) = _stamps(times_ns[:1])
+    stamp = Time(sec=sec, nanosec=nsec)
+    header = Header(seq=0, stamp=stamp, frame_id="") if ros1 else Header(stamp=stamp, frame_id="")
     empty = np.zeros(0, dtype=np.float64)
     points = [Point(positions=np.asarray(row, dtype=np.float64), velocities=empty, accelerations=empty, effort=empty,
                     time_from_start=Duration(sec=s, nanosec=ns)) for row, s, ns in _points(times_ns, positions)]
