@@ -33,7 +33,7 @@ COMMANDS: dict[str, tuple[str, str, str | None]] = {
               "EPILOG"),
     "convert": ("convert", "Write any readable session (.mcap, .bag, .db3, .bvh) as this project's native MCAP.", None),
     "export": ("export", "Export the robot's joint trajectory within its limits: ROS bags/MCAP, CSV, Parquet, LeRobot.",
-               None),
+               "EPILOG"),
 }
 
 

@@ -347,3 +347,25 @@ def test_the_urdfs_velocity_limits_are_read_per_joint():
 
     # configs/robots/herb_wam.urdf: <limit ... velocity="0.75"/> on /j1, /j2; 2.0 on /j3, /j4; 2.5 on /j5../j7
     assert joint_velocity_limits(load_robot_config("herb")).tolist() == [0.75, 0.75, 2.0, 2.0, 2.5, 2.5, 2.5]
+
+
+@pytest.mark.parametrize("ros1", [False, True])
+def test_vectorised_joint_states_are_byte_identical_to_rosbags_serialisers(ros1):
+    from rosbags.typesys import Stores, get_typestore
+
+    from retarget_cli.logs.joint_export import joint_state_messages
+
+    names = ("shoulder", "elbow_joint", "w")  # names of 8, 11 and 1 bytes: every CDR padding case
+    times = np.array([0, 1_767_261_600_033_333_333, 4_000_000_001], dtype=np.int64)
+    positions = np.random.default_rng(1).normal(size=(3, 3))
+    rows = joint_state_messages(times, positions, names, ros1=ros1)
+    store = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.ROS2_HUMBLE)
+    T = store.types
+    for k in range(3):
+        stamp = T["builtin_interfaces/msg/Time"](sec=int(times[k] // 10**9), nanosec=int(times[k] % 10**9))
+        header = T["std_msgs/msg/Header"](seq=k, stamp=stamp, frame_id="") if ros1 else \
+            T["std_msgs/msg/Header"](stamp=stamp, frame_id="")
+        message = T["sensor_msgs/msg/JointState"](header=header, name=list(names), position=positions[k],
+                                                  velocity=np.zeros(0), effort=np.zeros(0))
+        expected = (store.serialize_ros1 if ros1 else store.serialize_cdr)(message, "sensor_msgs/msg/JointState")
+        assert rows[k].tobytes() == bytes(expected)

@@ -26,9 +26,18 @@ FORMAT_HELP = ("Output format: mcap (ROS 2 sensor_msgs/msg/JointState in MCAP), 
                "(.mcap .db3 .bag .csv .parquet).")
 
 
+EPILOG = ("Limits: position from the URDF (clamped, counted); speed the smaller of the URDF's <limit velocity> and "
+          "the config's limits.max_joint_speed; acceleration the config's limits.max_joint_acceleration (unset: not "
+          "limited). Where the command asks for more, each joint follows it time-optimally within the limits "
+          "(Ruckig) and rejoins it: no sample is dropped, those that differ are flagged 'retimed'; tracking gaps "
+          "hold the last pose, flagged 'held'. The summary gives what was clamped, held and re-timed, with the "
+          "worst speed and acceleration before and after. Provenance (tool, model, config and session SHA-256s) "
+          "is in every file's metadata except CSV's.")
+
+
 def run(
     sessions: Optional[List[Path]] = typer.Argument(
-        None, metavar="[SESSION]...", show_default=False,
+        None, metavar="SESSION", show_default=False,
         help="Session log(s) (.mcap, .bag, .db3, .bvh). Default: the session the model was trained on. "
         "Several sessions need --format lerobot (one episode each)."),
     out: Path = typer.Option(..., "--out", "-o", help="File (or folder, for rosbag2 and lerobot) to write; written "
