@@ -369,3 +369,49 @@ def test_vectorised_joint_states_are_byte_identical_to_rosbags_serialisers(ros1)
                                                   velocity=np.zeros(0), effort=np.zeros(0))
         expected = (store.serialize_ros1 if ros1 else store.serialize_cdr)(message, "sensor_msgs/msg/JointState")
         assert rows[k].tobytes() == bytes(expected)
+
+
+def test_the_stepwise_export_is_replays_stepwise_trajectory(monkeypatch, capsys, fast_robot, tmp_path):
+    import pyarrow.parquet as pq
+
+    from retarget_cli.commands.common import read_options
+    from retarget_cli.commands.replay import _replay, _resolve
+
+    inputs = _resolve(SESSION, fast_robot["model"], str(fast_robot["config"]), False, True, (), None, read_options(), False)
+    result, _ = _replay(inputs, False, True)
+    stepwise = result.plan.trajectories["stepwise"].commanded
+    assert np.max(np.abs(stepwise - result.plan.main.commanded)) > 0.01  # not the final function's
+    _export(monkeypatch, capsys, fast_robot, tmp_path / "s.parquet", "--stepwise")
+    table = pq.read_table(tmp_path / "s.parquet")
+    assert json.loads(table.schema.metadata[b"retarget"])["function"] == "stepwise"
+    _same(table["time_ns"].to_numpy(), np.stack([table[j].to_numpy() for j in JOINTS], axis=1),
+          (result.plan.times_ns, stepwise))
+
+
+def test_with_herbs_own_speed_limits_every_sample_of_the_file_is_within_them(monkeypatch, capsys, tmp_path):
+    """HERB's URDF allows 0.75-2.5 rad/s; the sample asks up to 14.5 (the snap after its gap). Read back,
+    the file's finite-difference speeds are within the URDF's (parsed here) at every sample, and every
+    sample not flagged retimed is replay's commanded pose."""
+    import xml.etree.ElementTree as ET
+
+    import pyarrow.parquet as pq
+
+    urdf = ET.parse(ROOT / "configs" / "robots" / "herb_wam.urdf").getroot()
+    vmax = np.array([float(urdf.find(f"joint[@name='{j}']/limit").get("velocity")) for j in JOINTS])
+    code, _, stderr = run_cli(monkeypatch, capsys, "export", SESSION, "--prior-only", "--config", "herb_unnatural",
+                              "--out", tmp_path / "t.parquet")
+    assert code == 0, stderr
+    table = pq.read_table(tmp_path / "t.parquet")
+    t = table["time_ns"].to_numpy()
+    q = np.stack([table[j].to_numpy() for j in JOINTS], axis=1)
+    for j in range(len(JOINTS)):
+        speeds, _ = _rates((t - t[0]) * 1e-9, q[:, j])
+        assert max(map(abs, speeds)) <= vmax[j] * (1 + 1e-9)
+    from retarget_cli.commands.common import read_options
+    from retarget_cli.commands.replay import _replay, _resolve
+
+    inputs = _resolve(SESSION, None, "herb_unnatural", True, False, (), None, read_options(), False)
+    commanded = _replay(inputs, True, False)[0].plan.main.commanded
+    retimed = table["retimed"].to_numpy(zero_copy_only=False)
+    assert 0 < retimed.sum() < len(retimed)
+    assert np.array_equal(q[~retimed], commanded[~retimed])

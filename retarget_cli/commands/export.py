@@ -96,8 +96,11 @@ def run(
             raise RetargetError(f"--out {out}: is the session being exported; give another name")
     if len(paths) > 1 and kind != "lerobot":
         raise RetargetError(f"--format {kind} holds one session; {len(paths)} given (a corpus goes to --format lerobot)")
-    exported = [_export_one(path, model, config, prior_only, stepwise, rate, kind, bvh_scale, user, strict, json_out)
-                for path in paths]
+    exported = []
+    for path in paths:  # a dataset has one fps: without --rate, the first session's rate for all
+        chosen = rate if rate is not None or not exported else exported[0]["rate"]
+        exported.append(_export_one(path, model, config, prior_only, stepwise, chosen, kind, bvh_scale, user, strict,
+                                    json_out))
     _check_same_robot(exported)
     tracks = [e["track"] for e in exported]
     first = exported[0]
