@@ -415,3 +415,23 @@ def test_with_herbs_own_speed_limits_every_sample_of_the_file_is_within_them(mon
     retimed = table["retimed"].to_numpy(zero_copy_only=False)
     assert 0 < retimed.sum() < len(retimed)
     assert np.array_equal(q[~retimed], commanded[~retimed])
+
+
+def test_foxglove_joint_states_read_back_with_the_sdks_protobuf_schemas(monkeypatch, capsys, fast_robot, reference,
+                                                                          tmp_path):
+    from mcap.reader import make_reader
+    from mcap_protobuf.decoder import DecoderFactory
+
+    out = tmp_path / "trajectory.mcap"
+    _export(monkeypatch, capsys, fast_robot, out, "--format", "foxglove")
+    with open(out, "rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        metadata = {m.name: m.metadata for m in reader.iter_metadata()}
+        stream.seek(0)
+        decoded = list(make_reader(stream, decoder_factories=[DecoderFactory()]).iter_decoded_messages())
+    assert {(s.name, s.encoding, c.topic) for s, c, _, _ in decoded} == {("foxglove.JointStates", "protobuf", "/joint_states")}
+    assert all(tuple(j.name for j in d.joints) == JOINTS for _, _, _, d in decoded)
+    stamps = [d.timestamp.seconds * 1_000_000_000 + d.timestamp.nanos for _, _, _, d in decoded]
+    assert stamps == [m.log_time for _, _, m, _ in decoded]
+    _same(stamps, [[j.position for j in d.joints] for _, _, _, d in decoded], reference)
+    _check_provenance(json.loads(metadata["retarget_export"]["provenance"]), fast_robot)

@@ -20,7 +20,8 @@ from .. import __version__
 from ..errors import RetargetError
 from .common import BVH_SCALE, USER, read_options, strict_option
 
-FORMAT_HELP = ("Output format: mcap (ROS 2 sensor_msgs/msg/JointState in MCAP), rosbag2 (a rosbag2 folder, or "
+FORMAT_HELP = ("Output format: mcap (ROS 2 sensor_msgs/msg/JointState in MCAP), foxglove (Foxglove JointStates, "
+               "protobuf, in MCAP; needs the Foxglove SDK), rosbag2 (a rosbag2 folder, or "
                "a bare SQLite file when --out ends in .db3), ros1 (a ROS 1 .bag), csv, parquet, lerobot (a LeRobot "
                "v3.0 dataset folder; several sessions give one episode each). Default: told by --out's extension "
                "(.mcap .db3 .bag .csv .parquet).")
@@ -60,9 +61,9 @@ def run(
     prior_only: bool = typer.Option(
         False, "--prior-only", help="Export the untrained prior (the model's, or the config's default prior)."),
     joint_trajectory: bool = typer.Option(
-        False, "--joint-trajectory", help="ROS formats: also write one trajectory_msgs/JointTrajectory of the whole "
+        False, "--joint-trajectory", help="mcap, rosbag2 and ros1: also write one trajectory_msgs/JointTrajectory of the whole "
         "motion on /joint_trajectory (time_from_start from the first sample)."),
-    topic: str = typer.Option("/joint_states", "--topic", help="ROS formats: the JointState topic."),
+    topic: str = typer.Option("/joint_states", "--topic", help="mcap, foxglove, rosbag2 and ros1: the joint-state topic."),
     task: Optional[str] = typer.Option(
         None, "--task", show_default=False,
         help="lerobot: the task text of every episode. Default: 'follow the operator's <arm> arm (<robot>)'."),
@@ -90,6 +91,8 @@ def run(
 
     kind = resolve_format(out, fmt)
     _check_out(out, kind)
+    if joint_trajectory and kind not in ("mcap", "rosbag2", "ros1"):
+        raise RetargetError(f"--joint-trajectory: a ROS message, for --format mcap, rosbag2 or ros1 (not {kind})")
     paths = list(sessions or [None])
     for path in paths:
         if path is not None and Path(path).exists() and Path(path).resolve() == Path(out).resolve():

@@ -17,6 +17,7 @@ from ..errors import RetargetError
 #: format -> what it writes (for --help and errors)
 FORMATS = {
     "mcap": "ROS 2 sensor_msgs/msg/JointState in MCAP (.mcap)",
+    "foxglove": "Foxglove JointStates (protobuf) in MCAP, with the Foxglove SDK (pip install 'retarget-cli[foxglove]')",
     "rosbag2": "ROS 2 sensor_msgs/msg/JointState in a rosbag2 folder (a bare SQLite file with --out NAME.db3)",
     "ros1": "ROS 1 sensor_msgs/JointState in a .bag",
     "csv": "one row per sample: time, joints, flags (.csv)",
@@ -25,7 +26,7 @@ FORMATS = {
 }
 _BY_SUFFIX = {".mcap": "mcap", ".db3": "rosbag2", ".bag": "ros1", ".csv": "csv", ".parquet": "parquet"}
 #: Formats that hold one session; ``lerobot`` holds a corpus.
-SINGLE = ("mcap", "rosbag2", "ros1", "csv", "parquet")
+SINGLE = ("mcap", "foxglove", "rosbag2", "ros1", "csv", "parquet")
 
 
 def resolve_format(out: Path, given: str | None) -> str:
@@ -58,10 +59,12 @@ def write(fmt: str, out: Path, tracks: Sequence[Any], provenance: dict[str, Any]
 
         write_csv(out, track) if fmt == "csv" else write_parquet(out, track, provenance)
         return
-    from ..logs.joint_export import write_bag, write_mcap
+    from ..logs.joint_export import write_bag, write_foxglove, write_mcap
 
     args = (track.times_ns, track.positions, track.joint_names, provenance)
-    if fmt == "mcap":
+    if fmt == "foxglove":
+        write_foxglove(out, *args, topic=topic)
+    elif fmt == "mcap":
         write_mcap(out, *args, topic=topic, trajectory=joint_trajectory)
     else:
         kind = "ros1" if fmt == "ros1" else ("db3" if Path(out).suffix.lower() == ".db3" else "rosbag2")

@@ -2,14 +2,15 @@
 
 Input: ``times_ns`` ``(S,)`` int64 nanoseconds (each sample's stamp and log time), ``positions``
 ``(S, n)`` radians, ``joint_names`` ``(n,)`` (the URDF's), and ``provenance`` (a JSON-able dict).
-Every file holds, on ``topic`` (default ``/joint_states``), one ``sensor_msgs/JointState`` per
+Every ROS file holds, on ``topic`` (default ``/joint_states``), one ``sensor_msgs/JointState`` per
 sample (``header.stamp`` = log time = the sample's time, ``name`` = the joints, ``position`` = the
 sample; ``velocity`` and ``effort`` empty), and optionally, on ``/joint_trajectory`` at the first
 sample's time, one ``trajectory_msgs/JointTrajectory`` of the whole motion (``time_from_start`` of
 each point from the first sample). Provenance: MCAP's metadata record ``retarget_export``
 (string values; ``provenance`` is its JSON); rosbag2 and ROS 1 bags a ``std_msgs/String`` message
 on ``/retarget/provenance`` with the same JSON at the first sample's time (rosbag2 folders also
-in ``metadata.yaml``'s ``custom_data``). Files are written to a temporary path and renamed.
+in ``metadata.yaml``'s ``custom_data``). ``write_foxglove`` writes Foxglove ``JointStates`` (protobuf)
+instead, with the Foxglove SDK. Files are written to a temporary path and renamed.
 
 The JointState messages of a whole trajectory are serialised at once with numpy
 (``joint_state_messages``: mcap_ros2's per-message encoder costs about 200 us a message, most of an
@@ -184,6 +185,37 @@ def _metadata(provenance: dict[str, Any]) -> dict[str, str]:
     sessions = provenance.get("sessions") or []
     record["session_sha256"] = ",".join(str(s.get("sha256", "")) for s in sessions)
     return record
+
+
+# ----------------------------------------------------------------------------- Foxglove (protobuf)
+
+
+def write_foxglove(path: Path, times_ns: np.ndarray, positions: np.ndarray, joint_names: tuple[str, ...],
+                   provenance: dict[str, Any], topic: str = "/joint_states") -> None:
+    """Foxglove ``foxglove.JointStates`` (protobuf) in MCAP, through the Foxglove SDK (the optional
+    extra ``retarget-cli[foxglove]``): ``timestamp`` = log time = the sample's time, one
+    ``{name, position}`` per joint; provenance in the metadata record ``retarget_export``."""
+    try:
+        import foxglove
+        from foxglove.channels import JointStatesChannel
+        from foxglove.messages import JointState, JointStates, Timestamp
+    except ImportError:
+        raise RetargetError("--format foxglove needs the Foxglove SDK: pip install 'retarget-cli[foxglove]' "
+                            "(or foxglove-sdk)") from None
+    secs, nsecs = _stamps(times_ns)
+    times = np.asarray(times_ns, dtype=np.int64).tolist()
+    names = list(joint_names)
+    with atomic_output(path) as tmp:
+        context = foxglove.Context()  # its own context: nothing else logged in this process reaches the file
+        writer = foxglove.open_mcap(tmp, allow_overwrite=True, context=context)
+        try:
+            writer.write_metadata(METADATA_NAME, _metadata(provenance))
+            channel = JointStatesChannel(topic, context=context)
+            for k, row in enumerate(positions.tolist()):
+                joints = [JointState(name=name, position=value) for name, value in zip(names, row)]
+                channel.log(JointStates(timestamp=Timestamp(secs[k], nsecs[k]), joints=joints), log_time=times[k])
+        finally:
+            writer.close()
 
 
 # ----------------------------------------------------------------------------- bags (rosbags)
