@@ -435,3 +435,20 @@ def test_foxglove_joint_states_read_back_with_the_sdks_protobuf_schemas(monkeypa
     assert stamps == [m.log_time for _, _, m, _ in decoded]
     _same(stamps, [[j.position for j in d.joints] for _, _, _, d in decoded], reference)
     _check_provenance(json.loads(metadata["retarget_export"]["provenance"]), fast_robot)
+
+
+@pytest.mark.parametrize("fmt", ["lerobot", "rosbag2"])
+def test_a_folder_export_replaces_the_previous_one_whole(monkeypatch, capsys, tmp_path, fmt):
+    out = tmp_path / "out"
+    for rate in ("30", "10"):
+        code, _, stderr = run_cli(monkeypatch, capsys, "export", SESSION, "--prior-only", "--format", fmt,
+                                  "--rate", rate, "--out", out)
+        assert code == 0, stderr
+    if fmt == "lerobot":
+        assert json.loads((out / "meta" / "info.json").read_text())["fps"] == 10
+    else:
+        from rosbags.rosbag2 import Reader
+
+        with Reader(out) as reader:  # 121.5 s at 10 Hz: 1216 samples, and the provenance message
+            assert reader.message_count == 1216 + 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]  # nothing left beside it

@@ -136,7 +136,7 @@ def _check_out(out: Path, kind: str) -> None:
         raise RetargetError(f"--out {out}: exists and is not a LeRobot dataset; choose a new folder name")
     if kind == "rosbag2" and out.is_dir() and not (out / "metadata.yaml").is_file():
         raise RetargetError(f"--out {out}: exists and is not a rosbag2 folder; choose a new folder name")
-    check_output(Path(output_folder(out.parent / ".probe", "--out")) / f".{out.name}", "--out")
+    check_output(output_folder(out.parent / f".{out.name}", "--out") / f".{out.name}", "--out")
 
 
 def _export_one(path: Path | None, model: Path | None, config: str | None, prior_only: bool, stepwise: bool,

@@ -33,7 +33,6 @@ from typing import Any
 import numpy as np
 
 from ..errors import RetargetError
-from ..fileio import output_folder
 from .trajectory import Track
 
 CODEBASE_VERSION = "v3.0"
@@ -94,12 +93,12 @@ def write_lerobot(out: Path, tracks: Sequence[Track], fps: float, task: str, rob
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    from ..logs.joint_export import replace_folder
+    from ..logs.joint_export import parent_folder, replace_folder
 
     out = Path(out)
     if out.exists() and not (out / "meta" / "info.json").is_file():
         raise RetargetError(f"--out {out}: exists and is not a LeRobot dataset; choose a new folder name")
-    folder = output_folder(out, "--out")
+    folder = parent_folder(out)
     names = tracks[0].joint_names
     columns = _columns(tracks, fps)
     features = _features(names)

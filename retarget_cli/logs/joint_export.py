@@ -229,7 +229,7 @@ def write_bag(path: Path, kind: str, times_ns: np.ndarray, positions: np.ndarray
 
     store = get_typestore(Stores.ROS1_NOETIC if kind == "ros1" else Stores.ROS2_HUMBLE)
     path = Path(path)
-    folder = output_folder(path)
+    folder = parent_folder(path)
     text = json.dumps(provenance, sort_keys=True)
     with tempfile.TemporaryDirectory(prefix=f".{path.name}.", suffix=".partial", dir=folder) as work:
         staged = Path(work) / ("out.bag" if kind == "ros1" else path.stem)
@@ -295,6 +295,11 @@ def _place(staged: Path, target: Path, kind: str) -> None:
         os.replace(db3, target)
     else:
         replace_folder(staged, target)
+
+
+def parent_folder(target: Path) -> Path:
+    """The existing folder ``target`` (a file or a folder to be replaced) goes into; one-line error if none."""
+    return output_folder(Path(target).parent / f".{Path(target).name}", "--out")
 
 
 def replace_folder(staged: Path, target: Path) -> None:
