@@ -304,7 +304,7 @@ def test_gaps_are_held_and_flagged_and_resampling_is_exact_on_frames_and_pchip_b
 
 @pytest.mark.parametrize("args, message", [
     (["--out", "t.txt"], "cannot tell the format from the extension '.txt'"),
-    (["--out", "t.mcap", "--format", "rosbag3"], "--format rosbag3: unknown format; valid: mcap, rosbag2"),
+    (["--out", "t.mcap", "--format", "rosbag3"], "--format rosbag3: unknown format; valid: mcap, foxglove, rosbag2"),
     (["--out", "t.csv", "--rate", "0"], "--rate 0: give a positive rate in Hz"),
     (["--out", "t.mcap", "--stepwise", "--prior-only"], "cannot be combined with --stepwise"),
 ])
