@@ -161,7 +161,8 @@ def test_lerobot_corpus_follows_the_v3_layout_and_holds_replays_trajectory(monke
     import pyarrow.parquet as pq
 
     out = tmp_path / "dataset"
-    code, _, stderr = run_cli(monkeypatch, capsys, "export", SESSION, SESSION, "--model", fast_robot["model"],
+    other = ROOT / "sample_logs" / "herb_natural.mcap"
+    code, _, stderr = run_cli(monkeypatch, capsys, "export", SESSION, other, "--model", fast_robot["model"],
                               "--config", fast_robot["config"], "--out", out, "--format", "lerobot")
     assert code == 0, stderr
     info = json.loads((out / "meta" / "info.json").read_text())
@@ -182,6 +183,7 @@ def test_lerobot_corpus_follows_the_v3_layout_and_holds_replays_trajectory(monke
     assert np.allclose(data["timestamp"].to_numpy(), frame / 30.0, rtol=0, atol=1e-12)
     episodes = pq.read_table(out / "meta" / "episodes" / "chunk-000" / "file-000.parquet").to_pylist()
     assert [e["episode_index"] for e in episodes] == [0, 1]
+    assert [e["retarget/session"] for e in episodes] == [str(SESSION), str(other)]
     for e in episodes:
         rows = np.flatnonzero(episode == e["episode_index"])
         assert (e["dataset_from_index"], e["dataset_to_index"], e["length"]) == (rows[0], rows[-1] + 1, rows.size)

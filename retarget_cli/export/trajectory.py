@@ -121,8 +121,8 @@ def resample(times_ns: np.ndarray, commanded: np.ndarray, valid: np.ndarray, cla
     nxt = np.minimum(frame + 1, len(times_ns) - 1)
     tracked_interval = valid[frame] & valid[nxt]
     held = ~np.where(exact, valid[frame], tracked_interval)
-    if rate_hz is None:
-        return Resampled(samples, commanded.copy(), X_held, held, clamped.copy(), frame, exact)
+    if rate_hz is None or times_ns.shape[0] < 2:  # one frame: its one sample is the frame itself
+        return Resampled(samples, commanded[frame], X_held[frame], held, clamped[frame], frame, exact)
     t = (times_ns - times_ns[0]) * 1e-9
     ts = (samples - times_ns[0]) * 1e-9
     tracked = valid[:-1] & valid[1:]
