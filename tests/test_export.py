@@ -454,3 +454,18 @@ def test_a_folder_export_replaces_the_previous_one_whole(monkeypatch, capsys, tm
         with Reader(out) as reader:  # 121.5 s at 10 Hz: 1216 samples, and the provenance message
             assert reader.message_count == 1216 + 1
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]  # nothing left beside it
+
+
+def test_the_readmes_figures_for_the_sample_are_what_export_reports(monkeypatch, capsys, tmp_path):
+    """README, `retarget export`: on the quick start's model, 1,615 of 3,641 samples re-timed and the
+    worst speed from 14.5 rad/s to the limit; measured here with the quick start's own commands."""
+    monkeypatch.chdir(tmp_path)
+    assert run_cli(monkeypatch, capsys, "train", SESSION)[0] == 0
+    code, stdout, stderr = run_cli(monkeypatch, capsys, "export", "--out", "trajectory.mcap", "--json")
+    assert code == 0, stderr
+    report = json.loads(stdout)["provenance"]["sessions"][0]["report"]
+    readme = " ".join((ROOT / "README.md").read_text().split())
+    claim = (f"{report['retimed_samples']:,} of its {report['samples']:,} samples are re-timed and the worst speed "
+             f"goes from {report['speed_before']['value']:.1f} rad/s")
+    assert claim in readme, claim
+    assert report["speed_after"]["ratio"] <= 1 + 1e-9
