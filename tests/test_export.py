@@ -469,3 +469,11 @@ def test_the_readmes_figures_for_the_sample_are_what_export_reports(monkeypatch,
              f"goes from {report['speed_before']['value']:.1f} rad/s")
     assert claim in readme, claim
     assert report["speed_after"]["ratio"] <= 1 + 1e-9
+
+
+def test_replay_export_without_a_known_extension_fails_before_the_replay(monkeypatch, capsys, tmp_path):
+    code, _, stderr = run_cli(monkeypatch, capsys, "replay", SESSION, "--prior-only", "--out", tmp_path / "run.rrd",
+                              "--export", tmp_path / "dataset")
+    assert code == 2 and stderr.count("\n") == 1
+    assert "--export " in stderr and "give a file name ending in .mcap, .db3, .bag, .csv, .parquet" in stderr
+    assert list(tmp_path.iterdir()) == []

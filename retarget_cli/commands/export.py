@@ -164,9 +164,13 @@ def _export_one(path: Path | None, model: Path | None, config: str | None, prior
 
 def check_export_target(out: Path) -> None:
     """``retarget replay --export OUT``: the format from OUT's extension, checked before the replay runs."""
-    from ..export import resolve_format
+    from ..export import _BY_SUFFIX
 
-    _check_out(out, resolve_format(out, None))
+    kind = _BY_SUFFIX.get(Path(out).suffix.lower())
+    if kind is None:
+        raise RetargetError(f"--export {out}: give a file name ending in {', '.join(_BY_SUFFIX)} (the other formats, "
+                            "foxglove and lerobot, and the rates and topics: `retarget export`)")
+    _check_out(out, kind)
 
 
 def export_replay(out: Path, inputs: Any, plan: Any, robot: Any, json_out: bool) -> None:

@@ -24,6 +24,7 @@ FORMATS = {
     "parquet": "the CSV's columns in Parquet, provenance in the schema metadata (.parquet)",
     "lerobot": "a LeRobot v3.0 dataset folder (one episode per session)",
 }
+#: extension -> format, for --out (and replay --export)
 _BY_SUFFIX = {".mcap": "mcap", ".db3": "rosbag2", ".bag": "ros1", ".csv": "csv", ".parquet": "parquet"}
 #: Formats that hold one session; ``lerobot`` holds a corpus.
 SINGLE = ("mcap", "foxglove", "rosbag2", "ros1", "csv", "parquet")
