@@ -164,11 +164,11 @@ def _export_one(path: Path | None, model: Path | None, config: str | None, prior
 
 def check_export_target(out: Path) -> None:
     """``retarget replay --export OUT``: the format from OUT's extension, checked before the replay runs."""
-    from ..export import _BY_SUFFIX
+    from ..export import BY_SUFFIX
 
-    kind = _BY_SUFFIX.get(Path(out).suffix.lower())
+    kind = BY_SUFFIX.get(Path(out).suffix.lower())
     if kind is None:
-        raise RetargetError(f"--export {out}: give a file name ending in {', '.join(_BY_SUFFIX)} (the other formats, "
+        raise RetargetError(f"--export {out}: give a file name ending in {', '.join(BY_SUFFIX)} (the other formats, "
                             "foxglove and lerobot, and the rates and topics: `retarget export`)")
     _check_out(out, kind)
 

@@ -25,7 +25,7 @@ FORMATS = {
     "lerobot": "a LeRobot v3.0 dataset folder (one episode per session)",
 }
 #: extension -> format, for --out (and replay --export)
-_BY_SUFFIX = {".mcap": "mcap", ".db3": "rosbag2", ".bag": "ros1", ".csv": "csv", ".parquet": "parquet"}
+BY_SUFFIX = {".mcap": "mcap", ".db3": "rosbag2", ".bag": "ros1", ".csv": "csv", ".parquet": "parquet"}
 #: Formats that hold one session; ``lerobot`` holds a corpus.
 SINGLE = ("mcap", "foxglove", "rosbag2", "ros1", "csv", "parquet")
 
@@ -38,10 +38,10 @@ def resolve_format(out: Path, given: str | None) -> str:
             raise RetargetError(f"--format {given}: unknown format; valid: {', '.join(FORMATS)}")
         return name
     suffix = Path(out).suffix.lower()
-    if suffix in _BY_SUFFIX:
-        return _BY_SUFFIX[suffix]
+    if suffix in BY_SUFFIX:
+        return BY_SUFFIX[suffix]
     raise RetargetError(f"--out {out}: cannot tell the format from the extension {suffix or '(none)'!r}; "
-                        f"give --format ({', '.join(FORMATS)}) or an extension ({', '.join(_BY_SUFFIX)})")
+                        f"give --format ({', '.join(FORMATS)}) or an extension ({', '.join(BY_SUFFIX)})")
 
 
 def write(fmt: str, out: Path, tracks: Sequence[Any], provenance: dict[str, Any], *, fps: float | None = None,
