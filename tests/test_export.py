@@ -118,7 +118,7 @@ def test_bags_read_back_with_rosbags_equal_replays_trajectory(monkeypatch, capsy
     from rosbags.typesys import Stores, get_typestore
 
     out = tmp_path / ("trajectory_bag" if suffix == "folder" else f"trajectory.{suffix}")
-    _export(monkeypatch, capsys, fast_robot, out, *(["--format", "rosbag2"] if suffix == "folder" else []))
+    _export(monkeypatch, capsys, fast_robot, out, "--joint-trajectory", *(["--format", "rosbag2"] if suffix == "folder" else []))
     ros1 = suffix == "bag"
     store = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.ROS2_HUMBLE)
     deserialize = store.deserialize_ros1 if ros1 else store.deserialize_cdr
@@ -128,6 +128,11 @@ def test_bags_read_back_with_rosbags_equal_replays_trajectory(monkeypatch, capsy
             message = deserialize(raw, connection.msgtype)
             if connection.topic == "/retarget/provenance":
                 provenance = json.loads(message.data)
+                continue
+            if connection.topic == "/joint_trajectory":
+                assert tuple(message.joint_names) == JOINTS and timestamp == reference[0][0]
+                offsets = [p.time_from_start.sec * 1_000_000_000 + p.time_from_start.nanosec for p in message.points]
+                _same(np.array(offsets) + timestamp, [p.positions for p in message.points], reference)
                 continue
             assert connection.topic == "/joint_states" and connection.msgtype == "sensor_msgs/msg/JointState"
             assert tuple(message.name) == JOINTS
