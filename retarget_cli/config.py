@@ -108,6 +108,8 @@ class RobotConfig:
     #: ``(NAME, VALUE)`` pairs, sorted by name, for a xacro ``urdf``: the config's ``xacro_args`` with
     #: the command's ``--xacro-arg NAME:=VALUE`` over them (``robot.urdf_text`` expands with them).
     xacro_args: tuple[tuple[str, str], ...] = ()
+    # rad/s^2; `retarget export` keeps every joint's acceleration within it (None: not limited)
+    max_joint_acceleration: float | None = None
 
     def prior(self, name: str) -> PriorSpec:
         if name not in self.priors:
@@ -426,8 +428,11 @@ def _validate(raw: dict[str, Any], path: Path) -> RobotConfig:
     if not isinstance(default_prior, str) or default_prior not in priors:
         raise RetargetError(f"{where}: 'default_prior' {short_repr(default_prior)} is not a prior; valid: {', '.join(priors)}")
     limits = raw.get("limits", {}) or {}
-    _reject_unknown(limits, {"max_joint_speed"}, where, "limits.")
+    _reject_unknown(limits, {"max_joint_speed", "max_joint_acceleration"}, where, "limits.")
     max_speed = _positive(limits.get("max_joint_speed", 3.0), where, "limits.max_joint_speed")
+    max_accel = limits.get("max_joint_acceleration")
+    if max_accel is not None:
+        max_accel = _positive(max_accel, where, "limits.max_joint_acceleration")
     return RobotConfig(
         name=str(raw["name"]),
         path=path,
@@ -446,6 +451,7 @@ def _validate(raw: dict[str, Any], path: Path) -> RobotConfig:
         max_joint_speed=max_speed,
         session=_validate_session(raw.get("session", {}) or {}, where, Path(raw["_dir"])),
         xacro_args=tuple(sorted({**xacro_args, **_COMMAND_XACRO_ARGS}.items())) if xacro else (),
+        max_joint_acceleration=max_accel,
     )
 
 

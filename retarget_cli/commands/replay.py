@@ -54,6 +54,10 @@ def run(
         "the replayed function's joint values at the nearest frame with arm angles, to edit into the pose you "
         "want, and the `retarget train` command that retrains with it."),
     package_path: Optional[List[Path]] = package_path_option(),
+    export: Optional[Path] = typer.Option(
+        None, "--export", metavar="OUT", show_default=False,
+        help="Also write the solid robot's trajectory as `retarget export` does (format told by the extension: .mcap "
+        ".db3 .bag .csv .parquet), within the robot's limits; see `retarget export --help` for the other options."),
     json_out: bool = typer.Option(False, "--json", help="Print the summary as JSON on stdout (tables go to stderr)."),
     bvh_scale: Optional[str] = BVH_SCALE,
     joint_map: Optional[str] = JOINT_MAP,
@@ -74,6 +78,10 @@ def run(
     from .common import parse_drop
 
     check_output(out, "--out", "run.rrd")
+    if export is not None:
+        from .export import check_export_target
+
+        check_export_target(export)
     inputs = _resolve(session, model, config, prior_only, stepwise, parse_drop(drop), examples_file, read_options(bvh_scale, user, joint_map), strict)
     result, robot = _replay(inputs, prior_only, stepwise)
     suggestions = _suggestions(inputs, result, suggest or (), prior_only)
@@ -90,6 +98,10 @@ def run(
     _print_summary(result, out, size, print_table, json_out, used)
     if suggestions is not None:
         console(json_out).print(suggestions.text(), markup=False, highlight=False, soft_wrap=True)
+    if export is not None:
+        from .export import export_replay
+
+        export_replay(export, inputs, result.plan, robot, json_out)
     if json_out:
         payload = _payload(result, out, size, provenance)
         if suggestions is not None:
@@ -174,9 +186,8 @@ def _made_for(model: Any, config: Any) -> bool:
     return model.robot.name == config.name or tuple(model.robot.joint_names) == tuple(config.arm_joints)
 
 
-def _replay(inputs: _Inputs, prior_only: bool, stepwise: bool) -> tuple[Any, Any]:
-    """Arm angles, predictions, plan and link poses (numpy; the robot is loaded here)."""
-    from .. import replay as plan_mod
+def _prepare(inputs: _Inputs, prior_only: bool, stepwise: bool) -> tuple[Any, Any, dict[str, Any], str, Any, list[str]]:
+    """The robot (loaded here), arm angles, predictors, primary name, examples and notes of a replay."""
     from ..robot import load_robot
     from ..skeleton import arm_angles
 
@@ -191,6 +202,29 @@ def _replay(inputs: _Inputs, prior_only: bool, stepwise: bool) -> tuple[Any, Any
                      "the examples shown are this log's")
     predictors, primary, examples, note = _functions(inputs, angles.values, prior_only, stepwise)
     notes += [note] if note else []
+    return robot, angles, predictors, primary, examples, notes
+
+
+def commanded_plan(inputs: _Inputs, prior_only: bool, stepwise: bool) -> tuple[Any, Any, Any, list[str]]:
+    """``(plan, angles, robot, notes)``: replay's plan (``replay.plan_replay``: gaps held, clamped) of
+    the one trajectory a replay with these options shows solid (``--stepwise``: the stepwise one),
+    without the link poses. ``retarget export`` writes ``plan.main.commanded``."""
+    from .. import replay as plan_mod
+
+    robot, angles, predictors, primary, examples, notes = _prepare(inputs, prior_only, stepwise)
+    primary = "stepwise" if stepwise and "stepwise" in predictors else primary
+    times = inputs.log.times_ns
+    count = 0 if examples is None else int(np.count_nonzero(~np.asarray(examples[3], dtype=bool)))
+    plan = plan_mod.plan_replay(times, {primary: predictors[primary](angles.values, times)}, inputs.config.arm_joints,
+                                robot.limits, inputs.config.max_joint_speed, primary, examples=count)
+    return plan, angles, robot, notes
+
+
+def _replay(inputs: _Inputs, prior_only: bool, stepwise: bool) -> tuple[Any, Any]:
+    """Arm angles, predictions, plan and link poses (numpy; the robot is loaded here)."""
+    from .. import replay as plan_mod
+
+    robot, angles, predictors, primary, examples, notes = _prepare(inputs, prior_only, stepwise)
     result = plan_mod.build_replay(
         inputs.log.times_ns, angles.values, predictors, primary, inputs.config.arm_joints, robot.limits,
         inputs.config.max_joint_speed, robot.link_translations_quaternions, examples,
