@@ -11,7 +11,7 @@ import numpy as np
 from retarget_cli.logs.writer import write_session
 from retarget_cli.session import SKELETON_JOINTS, Examples, Session
 
-HEAVY = ("rerun", "yourdfpy", "trimesh", "scipy")
+HEAVY = ("rerun", "yourdfpy", "trimesh", "scipy", "matplotlib")
 
 _PROBE = """
 import json, sys

@@ -24,6 +24,7 @@ from ..errors import RetargetError
 from .paths import bundled_sample_fallback
 from .common import (BVH_SCALE, USER, examples_option, examples_provenance, package_path_option, read_options,
                      strict_option)
+from .paths import figures_option, make_folder
 
 # Installed, sample_logs/ ships inside the package (config.bundled_data_dir); in a checkout it is the repository's.
 BUNDLED_SAMPLE = bundled_data_dir("sample_logs") / "herb_unnatural.mcap"
@@ -83,6 +84,7 @@ def run(
         None, "--far-distance", help="rad: far-grid points lie farther than this from every example. Default: the "
         "75th percentile of the visited frames' distances to their nearest example.", show_default=False),
     package_path: Optional[List[Path]] = package_path_option(),
+    figures: Optional[Path] = figures_option("slices through examples (figs 3/10), width vs correction (fig 4), the Pareto fronts"),
     bvh_scale: Optional[str] = BVH_SCALE,
     user: Optional[int] = USER,
     strict: bool = strict_option(),
@@ -97,6 +99,8 @@ def run(
     from .paths import check_output
 
     check_output(out, "--out", "compare.rrd")
+    if figures is not None:
+        make_folder(figures, "--figures")
     say = console(json_out)
     config_option = config
     path, config, prior, trained_with = _defaults_from_model(model, session, config, prior)
@@ -146,6 +150,10 @@ def run(
     say.print(result.summary, markup=False)
     _write_recording(out, result, inputs, np.isin(ex.numbers[used], report.flagged), provenance,
                      tuple(package_path or ()))
+    if figures is not None:  # matplotlib is imported only when figures are asked for
+        from .. import viz_figures
+
+        viz_figures.write_compare_figures(figures, result)
     if json_out:
         emit_json({**provenance, "title": title, **metrics_json(result), "audit": report.as_dict(),
                    "recording": str(out)})

@@ -16,6 +16,7 @@ import os
 import sys
 import tempfile
 from pathlib import Path
+from typing import Any
 
 from ..errors import RetargetError
 from ..fileio import output_folder
@@ -71,3 +72,11 @@ def make_folder(folder: Path, option: str) -> None:
     except OSError as exc:
         raise RetargetError(f"{option} {folder}: cannot create the folder ({exc.strerror})") from None
     check_output(folder / ".retarget-probe", option)
+
+
+def figures_option(what: str) -> Any:
+    """``--figures DIR``: the paper's figures of this command as PNG and SVG (``viz_figures``)."""
+    import typer
+
+    return typer.Option(None, "--figures", help=f"Folder to write the paper's figures into as PNG and SVG ({what}); "
+                        "created if missing, each file written atomically.", show_default=False)

@@ -15,6 +15,7 @@ import typer
 
 from .. import __version__
 from ..errors import RetargetError
+from .paths import figures_option
 
 KERNEL_CHOICES = ("fixed-width", "fixed-curvature", "both")
 TABLE_MARGINS = (0.0, 0.05, 0.10)  # printed; the JSON has every margin 0..10%
@@ -33,6 +34,7 @@ def run(
     params: Optional[Path] = typer.Option(None, "--params", help="YAML of operator and task assumptions over configs/study/default.yaml (same sections; keys left out keep the defaults).", show_default=False),
     out: Path = typer.Option(Path("study.rrd"), "--out", "-o", help="Recording to write (.rrd): every user's training paths and examples, reaches, condition results."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON document on stdout instead of the tables (progress and notes go to stderr)."),
+    figures: Optional[Path] = figures_option("success and time per condition with intervals (fig 6), of the first seed"),
 ) -> None:
     """Simulate operators training NP and UP, then grasping a bottle on a table in four conditions.
 
@@ -47,7 +49,7 @@ def run(
     from ..console import config_label, console, emit_json
     from ..robot import load_robot
     from ..study_config import load_study_parameters
-    from .paths import check_input, check_output
+    from .paths import check_input, check_output, make_folder
 
     kernels = _kernels(kernel)
     if users < 2:
@@ -63,6 +65,8 @@ def run(
     if params is not None:
         check_input(params, "study parameter file", "--params")
     check_output(out, "--out", "study.rrd")  # checked before minutes of simulation, not after
+    if figures is not None:
+        make_folder(figures, "--figures")
     study_params = load_study_parameters(params)
     if width is not None or curvature is not None:
         from dataclasses import replace
@@ -102,6 +106,10 @@ def run(
         "source_log": None,
     }
     _write_recording(out, data, first, kin, robot_config, tables, sim, provenance)
+    if figures is not None:  # matplotlib is imported only when figures are asked for
+        from .. import viz_figures
+
+        viz_figures.write_study_figures(figures, sim.to_json(data, first))
     if json_out:
         payload = sim.to_json(data, first)
         if summaries is not None:

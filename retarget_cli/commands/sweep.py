@@ -18,6 +18,7 @@ import typer
 from .. import __version__
 from ..errors import RetargetError
 from .common import SWEEP_STRICT_HELP, strict_option
+from .paths import figures_option
 
 EPILOG = (
     "CORPUS: session files, folders (searched for every format the reader reads) and glob patterns. "
@@ -55,6 +56,7 @@ def run(
         None, "--rrd", help="Also write the corpus view: per-session points on the error-vs-curvature plane, "
         "each family's front, the distribution per method.", show_default=False),
     strict: bool = strict_option(SWEEP_STRICT_HELP),
+    figures: Optional[Path] = figures_option("a box plot per method of the ranking error across sessions"),
 ) -> None:
     """Run compare-kernels over a corpus of sessions as Dask tasks; write one Parquet table."""
     from .. import sweep
@@ -63,6 +65,8 @@ def run(
 
     check_output(out, "--out", "results.parquet")
     check_output(rrd, "--rrd", "sweep.rrd")
+    if figures is not None:
+        make_folder(figures, "--figures")
     if workers is not None and workers < 1:
         raise RetargetError(f"--workers must be a whole number >= 1, got {workers}")
     sessions = sweep.find_sessions(corpus)
@@ -89,6 +93,10 @@ def run(
         from ..viz_sweep import write_sweep
 
         write_sweep(rrd, result.rows, summary, provenance)
+    if figures is not None:  # matplotlib is imported only when figures are asked for
+        from .. import viz_figures
+
+        viz_figures.write_sweep_figures(figures, result.rows, summary)
     counts = {"sessions": result.sessions, "extracted": result.extracted, "extract_reused": result.extract_reused,
               "cells": result.cells, "cells_reused": result.cells_reused, "error_rows": result.errors,
               "rows": len(result.rows), "seconds": round(result.seconds, 3)}
