@@ -1005,10 +1005,17 @@ def summary_text(result: "ComparisonResult") -> str:
                          f"{d.better_share * 100:.0f} % of budgets and never higher, and it holds "
                          f"{d.combined[d.winner]} of the {total} points on the joint front")
         else:
-            parts.append(f"on the front of {where} neither family dominates: {FAMILY_WORDS[d.winner]} is ahead, "
-                         f"{budget}, lower at {d.better_share * 100:.0f} % of budgets and {FAMILY_WORDS[other]} at "
-                         f"{d.worse_share * 100:.0f} %; {FAMILY_WORDS[d.winner]} holds {d.combined[d.winner]} of the "
-                         f"{total} points on the joint front")
+            # Two measures that can disagree (the mean gap and the count of budgets): each named, and
+            # the disagreement said, so "lower on average" beside "lower at fewer budgets" is not a riddle.
+            split = (f", lower at more budgets but by less than {FAMILY_WORDS[d.winner]} gains elsewhere"
+                     if d.worse_share > d.better_share else "")
+            parts.append(f"on the front of {where} neither family dominates: averaged over the same "
+                         f"{METRIC_WORDS[d.x]} ({_num(d.x_range[0])}-{_num(d.x_range[1])} {METRIC_UNITS[d.x]}), "
+                         f"{FAMILY_WORDS[d.winner]}'s best {METRIC_WORDS[d.y]} is {_num(d.advantage)} rad "
+                         f"({d.relative * 100:.0f} %) lower; budget by budget, {FAMILY_WORDS[d.winner]} is lower "
+                         f"at {d.better_share * 100:.0f} % of them and {FAMILY_WORDS[other]} at "
+                         f"{d.worse_share * 100:.0f} %{split}; {FAMILY_WORDS[d.winner]} holds "
+                         f"{d.combined[d.winner]} of the {total} points on the joint front")
     text = "; ".join(parts)
     return (text[:1].upper() + text[1:] + ".") if text else ""
 

@@ -615,7 +615,9 @@ def test_fronts_of_a_session_are_non_dominated_and_the_summary_names_the_measure
     assert d.dominates == bool((gap * (1 if winner == "fixed-width" else -1) >= 0).all())
     words = {"fixed-width": "fixed width", "fixed-curvature": "fixed curvature"}[winner]
     sentence = result.summary.split("against achieved curvature ")[1]
-    assert sentence.startswith(f"{words} dominates" if d.dominates else f"neither family dominates: {words} is ahead")
+    assert sentence.startswith(f"{words} dominates" if d.dominates else "neither family dominates: averaged over")
+    if not d.dominates:
+        assert f"{words}'s best visited error is" in sentence.split(";")[0]
     # either family can win: swap which family has the lower errors and the verdict follows
     from dataclasses import replace
 

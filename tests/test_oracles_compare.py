@@ -338,7 +338,7 @@ def test_summary_states_each_fronts_advantage_as_the_front_computed_it(session) 
     won = [d for d in session.fronts if d.winner is not None and d.y == "visited_error"]
     assert won, "the case must have a front with a winner"
     for d in won:
-        assert f"its best visited error is {d.advantage:.3g} rad ({d.relative * 100:.0f} %)" in session.summary
+        assert f"best visited error is {d.advantage:.3g} rad ({d.relative * 100:.0f} %)" in session.summary
 
 def test_far_threshold_of_a_single_example_is_the_75th_percentile_of_its_distances(case) -> None:
     problem, x, q, y, frames, intended, limits, result = case

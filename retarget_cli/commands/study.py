@@ -266,7 +266,7 @@ def _tables(data, analyses) -> list[tuple[str, list[str], list[list[Any]]]]:
             rows.append([a.kernel, c, _interval(a.success[c], 100.0), _interval(a.time_s[c])]
                         + [_pct(o.get(name, float("nan"))) for name in sim.OUTCOMES[1:]])
     tables.append(("Conditions: success % of attempts [Wilson 95%], time of successful grasps (s) [t 95%], failures % of attempts",
-                   ["kernel", "condition", "success %", "time s"] + [f"{name} %" for name in sim.OUTCOMES[1:]], rows))
+                   ["kernel", "condition", "success %", "time (s)"] + [f"{name} %" for name in sim.OUTCOMES[1:]], rows))
 
     rows = []
     for a in analyses:
@@ -301,7 +301,7 @@ def _tables(data, analyses) -> list[tuple[str, list[str], list[list[Any]]]]:
     tables.append((f"Kernel policies side by side (w = {data.width:.3g} 1/rad^2, c = {data.curvature:.3g} rad/rad^2: "
                    f"{data.kernel_rule})",
                    ["kernel", "UP examples mean (range)", "NP examples mean (range)", "UP stop reasons",
-                    "UP unfocused corr. rad", "UP trained success %", "NP trained success %"], rows))
+                    "UP unfocused corr. (rad)", "UP trained success %", "NP trained success %"], rows))
 
     paper = sim.PAPER
     rows = [["users x attempts", f"{paper['users']} x {paper['attempts']}",

@@ -123,9 +123,10 @@ def _print_summary(summary: dict[str, Any], rows: list[dict[str, Any]]) -> None:
     def cell(stats: dict[str, Any]) -> str:
         if stats["median"] is None:
             return "-"
-        return f"{stats['median']:.3g} [{stats['q25']:.3g}, {stats['q75']:.3g}]"
+        return f"{stats['median']:.3g} [{stats['q25']:.3g}, {stats['q75']:.3g}] n={stats['n']}"
 
-    print_table(f"sweep: per method across sessions, median [IQR]; ranking error {summary['error_metric']}",
+    print_table(f"sweep: per method across sessions, median [IQR] n=sessions measured (medians over few sessions "
+                f"are rough); ranking error {summary['error_metric']}",
                 ("method", "sessions") + SUMMARY_METRICS,
                 [(m["method"], m["sessions"], *(cell(m["metrics"][k]) for k in SUMMARY_METRICS))
                  for m in summary["methods"]])
