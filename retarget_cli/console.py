@@ -1,6 +1,7 @@
 """Terminal output shared by the commands: tables, progress bars, JSON.
 
-Tables and progress go to stderr when ``--json`` sends JSON to stdout, so scripts can pipe it.
+With ``--json`` (every command) stdout carries one JSON document and nothing else; tables are not
+printed (their numbers are in the JSON), and notes, warnings and progress go to stderr.
 """
 
 from __future__ import annotations
@@ -66,7 +67,13 @@ def print_table(title: str, columns: Sequence[str], rows: Iterable[Sequence[Any]
     than the console is printed as several tables side by side in time, not squeezed: each carries
     the first (key) column and as many further columns as fit, the later ones titled
     ``(continued)``. Only a single column wider than the whole console wraps, between words.
+
+    ``json_mode`` (a command's ``--json``): nothing is printed. One rule for every command: stdout
+    carries the JSON document alone, stderr only notes, warnings and progress; the tables' numbers
+    are in the JSON.
     """
+    if json_mode:
+        return
     out = console(json_mode)
     cells = [[format_value(v) for v in row] for row in rows]
     natural = [max([_longest_word(str(header))] + [len(row[i]) for row in cells if i < len(row)])

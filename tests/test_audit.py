@@ -211,5 +211,7 @@ def test_train_prints_the_audit_and_puts_it_in_its_json(tmp_path: Path) -> None:
     write_up_session(bad, example_errors={3: {3: 0.35}})
     result = CliRunner().invoke(app, ["train", str(bad), "--out", str(tmp_path / "model.yaml"), "--json"])
     assert result.exit_code == 0, result.output
-    assert "side-effect" in result.stderr and "retarget replay --drop 3" in result.stderr
+    # the suggested command names the session and the model, so it runs as printed
+    assert f"retarget replay {bad} --model {tmp_path / 'model.yaml'} --drop 3 --out run.rrd" in result.stderr
     assert json.loads(result.stdout)["audit"]["flagged"] == [3]
+    assert "side-effect" in json.dumps(json.loads(result.stdout)["audit"]["flags"])

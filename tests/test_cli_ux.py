@@ -102,10 +102,10 @@ def test_replay_of_the_unnatural_sample_labels_the_jump_at_18_s(tmp_path, monkey
     tracked = payload["summary"]["peak_joint_speed_tracked"]
     assert tracked["after_gap"] == 0 and tracked["value"] < peak["value"] / 3
     assert any("after a tracking gap of 30 frames" in e["text"] for e in payload["events"])
-    assert "after a tracking gap of 30 frames" in err  # the printed table labels it too
-    assert "over tracked motion" in err
     assert "note: 30 of 3641 frames undefined" in err  # the recording's notes are printed as well
-    assert "config herb_unnatural (robot herb), no model (prior only)" in err  # what was replayed
+    assert "┏" not in err  # with --json no table is printed (the summary is in the JSON)
+    assert payload["provenance"]["config"]["label"] == "herb_unnatural (robot herb)"  # what was replayed
+    assert payload["provenance"]["model"] is None  # no model (prior only)
 
 
 # ----------------------------------------------------------------------------- config preset shown
@@ -122,7 +122,7 @@ def test_inspect_with_a_preset_shows_the_preset(monkeypatch, capsys) -> None:
     report = json.loads(out)
     assert report["config_label"] == "herb_unnatural (robot herb)"
     assert Path(report["provenance"]["config_path"]).name == "herb_unnatural.yaml"
-    assert "herb_unnatural (robot herb)" in err  # the table (on stderr with --json)
+    assert "┏" not in err  # with --json no table is printed; the JSON names the preset
 
 
 def test_train_names_its_preset_in_the_summary_and_the_model(tmp_path, monkeypatch, capsys) -> None:
@@ -130,7 +130,7 @@ def test_train_names_its_preset_in_the_summary_and_the_model(tmp_path, monkeypat
     code, out, err = _run(monkeypatch, capsys, "train", UNNATURAL, "--out", model, "--json")
     assert code == 0, err
     assert json.loads(out)["config_label"] == "herb_unnatural (robot herb)"
-    assert "herb_unnatural (robot herb)" in err
+    assert "┏" not in err  # with --json no table is printed; the JSON names the preset
     assert "config: herb_unnatural" in model.read_text()  # provenance options: a name --config accepts
 
 

@@ -349,8 +349,14 @@ def test_compare_kernels_end_to_end_writes_rrd_and_json(tmp_path: Path) -> None:
     payload = json.loads(proc.stdout)  # the whole of stdout is one JSON document
     assert sorted(p.name for p in tmp_path.iterdir()) == ["compare.rrd"]
     assert "wrote" in proc.stderr and payload["summary"] in " ".join(proc.stderr.split())
-    # the tables (on stderr with --json) carry the JSON's numbers
-    table = _table(proc.stderr)
+    assert "┏" not in proc.stderr  # with --json no table is printed, in any command (console.print_table)
+    # the tables (the same run without --json) carry the JSON's numbers
+    proc = subprocess.run(
+        [sys.executable, "-m", "retarget_cli.cli", "compare-kernels", *args, "--out", str(tmp_path / "c2.rrd")],
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr
+    table = _table(proc.stdout)
     for label in payload["headline"].values():
         method = next(m for m in payload["methods"] if m["label"] == label)
         cells = dict(zip(TABLE_COLUMNS, table[label]))
@@ -443,7 +449,8 @@ def default_slugs(payload: dict) -> list[tuple[str, str]]:
 @pytest.mark.parametrize("args, message", [
     (["missing.mcap", "--out", "c.rrd"], "missing.mcap: no such session log"),
     (["--out", "c.rrd", "--widths", "4,abc"], "--widths '4,abc'"),
-    (["--out", "c.rrd", "--curvature=-1"], "--curvature: every value must be a finite number > 0"),
+    (["--out", "c.rrd", "--curvatures=-1"], "--curvatures: every value must be a finite number > 0"),
+    (["--out", "c.rrd", "--curvature=-1"], "--curvatures: every value must be a finite number > 0"),  # old spelling
     (["--out", "no/such/folder/c.rrd"], "--out no/such/folder/c.rrd: cannot write there"),
 ])
 def test_compare_kernels_bad_options_give_one_line_errors_and_no_output(tmp_path: Path, args, message) -> None:

@@ -94,7 +94,7 @@ def test_compare_kernels_figures_match_its_json(monkeypatch, capsys, tmp_path):
     folder = tmp_path / "figures"  # created by the command
     code, out, err = run_cli(monkeypatch, capsys, "compare-kernels", SAMPLES / "herb_unnatural.mcap",
                              "--out", tmp_path / "c.rrd", "--json", "--figures", folder,
-                             "--widths", "0.25,1,4,16", "--curvature", "0.5,2,8")
+                             "--widths", "0.25,1,4,16", "--curvatures", "0.5,2,8")
     assert code == 0, err
     doc = json.loads(out)
     figures = kept[0]

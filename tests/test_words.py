@@ -68,7 +68,7 @@ def test_every_printed_header_and_summary_row_is_in_the_glossary(monkeypatch, ca
     seen = _collect(monkeypatch)
     monkeypatch.chdir(tmp_path)
     for args in (("inspect", SAMPLE), ("train", SAMPLE, "--out", tmp_path / "m.yaml"), ("audit", SAMPLE),
-                 ("compare-kernels", SAMPLE, "--out", tmp_path / "c.rrd", "--widths", "1,4", "--curvature", "2"),
+                 ("compare-kernels", SAMPLE, "--out", tmp_path / "c.rrd", "--widths", "1,4", "--curvatures", "2"),
                  ("replay", SAMPLE, "--prior-only", "--out", tmp_path / "r.rrd"),
                  ("convert", SAMPLE, "--out", tmp_path / "c.mcap"),
                  ("make-sample", tmp_path / "samples", "--duration", "20"),

@@ -6,7 +6,7 @@ Its inputs come from ``commands.common.load_inputs``, which ``compare-kernels`` 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
+from typing import Any, Optional
 
 import numpy as np
 import typer
@@ -40,11 +40,34 @@ EPILOG = "\n\n".join((
 ))
 
 
-def print_audit(report: AuditReport, json_mode: bool = False, unchecked: tuple[int, ...] = ()) -> None:
+def replay_without(session: Path, numbers: str, model: Path | None = None,
+                   train_options: tuple[str, ...] = (), replay_options: tuple[str, ...] = ()) -> str:
+    """The command that shows ``session`` replayed without examples ``numbers``, runnable as printed:
+    ``retarget replay SESSION --model MODEL --drop N --out run.rrd``; with no model file (``audit``
+    trains in memory) a ``retarget train`` with the audit's options writes one first."""
+    import shlex
+
+    def words(*parts: object) -> str:
+        return " ".join(shlex.quote(str(p)) for p in parts)
+
+    replay = words("retarget", "replay", session, "--model", model or AUDITED_MODEL, *replay_options,
+                   "--drop", numbers, "--out", "run.rrd")
+    if model is not None:
+        return replay
+    return words("retarget", "train", session, *train_options, "--out", AUDITED_MODEL) + " && " + replay
+
+
+#: The model file `audit`'s suggested command trains (not ./model.yaml: it would replace the user's).
+AUDITED_MODEL = "audited.yaml"
+
+
+def print_audit(report: AuditReport, json_mode: bool = False, unchecked: tuple[int, ...] = (),
+                replay: Any = None) -> None:
     """The audit table (one row per flag) and a one-line verdict; to stderr when stdout has JSON.
 
     ``unchecked``: numbers of examples the audit could not check (no arm angles at their frame),
     named in the verdict so that "all 0 examples pass" never stands for "none was checked".
+    ``replay``: ``numbers -> command`` (``replay_without``) suggested for flagged examples.
     """
     print_table(f"Example audit ({report.policy}): each example checked as it would be taken",
                 ("example", "check", "reason"), report_rows(report), json_mode=json_mode)
@@ -52,7 +75,8 @@ def print_audit(report: AuditReport, json_mode: bool = False, unchecked: tuple[i
     if report.flagged:
         numbers = ",".join(str(n) for n in report.flagged)
         out.print(f"{len(report.flagged)} of {len(report.numbers)} examples flagged; "
-                  f"see the session without them: retarget replay --drop {numbers} --out run.rrd")
+                  f"see the session without them: {replay(numbers) if replay else 'retarget replay SESSION --drop ' + numbers}",
+                  markup=False, highlight=False, soft_wrap=True)
     elif len(report.numbers):
         out.print(f"all {len(report.numbers)} examples pass the audit")
     else:
@@ -87,7 +111,7 @@ def run(
         AuditThresholds.conflict_distance, "--conflict-distance", help="rad in operator space: examples this close "
         "are checked for conflicting targets."),
     json_out: bool = typer.Option(
-        False, "--json", help="Print the report as JSON on stdout (the table goes to stderr)."),
+        False, "--json", help="Print the report as JSON on stdout instead of the table (notes go to stderr)."),
     bvh_scale: Optional[str] = BVH_SCALE,
     user: Optional[int] = USER,
     strict: bool = strict_option(),
@@ -109,7 +133,12 @@ def run(
         console(json_out).print(f"note: {note}")
     ex = inputs.examples
     unchecked = tuple(int(n) for n in ex.numbers[ex.used & ~np.isfinite(ex.x).all(axis=1)])
-    print_audit(report, json_mode=json_out, unchecked=unchecked)
+    given = (("--config", config), ("--prior", prior), ("--kernel", kernel), ("--width", width),
+             ("--curvature", curvature), ("--learning-rate", learning_rate), ("--drop", drop),
+             ("--examples", examples_file), ("--bvh-scale", bvh_scale), ("--user", user))
+    train_options = tuple(str(part) for option, value in given if value is not None for part in (option, value))
+    print_audit(report, json_mode=json_out, unchecked=unchecked,
+                replay=lambda numbers: replay_without(session, numbers, train_options=train_options))
     if json_out:
         emit_json({"tool": f"retarget {__version__}", "session": str(session), "session_sha256": inputs.sha256,
                    "config": str(inputs.config.path), "config_sha256": inputs.config.sha256,

@@ -47,7 +47,8 @@ def run(
     out: Path = typer.Option(..., "--out", "-o", help="Recording to write (.rrd); written atomically."),
     json_out: bool = typer.Option(
         False, "--json", help="Print one JSON document (every method's metrics, the sweeps, the matched rivals, the "
-        "fronts, the summary, definitions and provenance) on stdout; the tables, notes and progress go to stderr."),
+        "fronts, the summary, definitions and provenance) on stdout instead of the tables; notes, the summary and "
+        "progress go to stderr."),
     widths: Optional[str] = typer.Option(
         None, "--widths", help="The fixed-width sweep w = 1/sigma^2 (1/rad^2): values separated by commas (1,4,16) "
         "or a log grid LOW:HIGH:COUNT (0.25:64:9). Default: the reference width times powers of 2, from 8x wider "
@@ -55,9 +56,10 @@ def run(
         "narrower than the narrowest (c/min|a|).",
         show_default=False),
     curvature: Optional[str] = typer.Option(
-        None, "--curvature", help="The fixed-curvature sweep c (rad/rad^2): values (1,2) or LOW:HIGH:COUNT. Default: "
+        None, "--curvatures", help="The fixed-curvature sweep c (rad/rad^2): values (1,2) or LOW:HIGH:COUNT. Default: "
         "the reference curvature times powers of 2 covering the per-term curvatures w|a| the width sweep gives this "
-        "session's corrections.", show_default=False),
+        "session's corrections. (--curvature, the old spelling, is accepted.)", show_default=False),
+    old_curvature: Optional[str] = typer.Option(None, "--curvature", hidden=True, show_default=False),
     batch_width: Optional[float] = typer.Option(
         None, "--batch-width",
         help="Width of the batch kernel ridge baseline (1/rad^2). Default: the model's, else the config's width.",
@@ -106,8 +108,12 @@ def run(
     path, config, prior, trained_with = _defaults_from_model(model, session, config, prior)
     if trained_with is not None:  # the model's --examples file and --user are the defaults too
         examples_file, user = _trained_examples_and_user(model, path, examples_file, user, say)
+    if old_curvature is not None and curvature is not None:
+        raise RetargetError("--curvature and --curvatures: give the sweep once, as --curvatures")
     width_list = _numbers(widths, "--widths")
-    curvature_list = _numbers(curvature, "--curvature")
+    curvature_list = _numbers(curvature if old_curvature is None else old_curvature, "--curvatures")
+    if old_curvature is not None:  # lists are plural in every command (--widths, --curvatures, --seeds)
+        say.print("note: --curvature is now --curvatures (the old spelling still works)", markup=False)
     try:
         inputs = load_inputs(path, config, prior, drop, examples_file, options=read_options(bvh_scale, user), strict=strict)
     except RetargetError as exc:
@@ -141,7 +147,7 @@ def run(
              f"{result.far_frames.size} points beyond {result.far_distance:.2f} rad of every example")
     provenance = _provenance(inputs, path)
     report = _audit(inputs, base)
-    # With --json the tables go to stderr (as train and audit do): stdout carries the JSON alone.
+    # With --json no table is printed (console.print_table): stdout carries the JSON alone.
     print_table(title + "; headline rows", TABLE_COLUMNS, table_rows(result, headline_labels(result)),
                 json_mode=json_out)
     print_table(f"sweeps: {len(result.grid.widths)} widths, {len(result.grid.curvatures)} curvatures, "

@@ -53,7 +53,7 @@ def run(
         "the replayed function's joint values at the nearest frame with arm angles, to edit into the pose you "
         "want, and the `retarget train` command that retrains with it."),
     package_path: Optional[List[Path]] = package_path_option(),
-    json_out: bool = typer.Option(False, "--json", help="Print the summary as JSON on stdout (tables go to stderr)."),
+    json_out: bool = typer.Option(False, "--json", help="Print the summary as JSON on stdout instead of the tables (notes go to stderr)."),
     bvh_scale: Optional[str] = BVH_SCALE,
     user: Optional[int] = USER,
     strict: bool = strict_option(),
@@ -143,6 +143,8 @@ def _resolve(session: Path | None, model: Path | None, config: str | None, prior
         notes = (f"{loaded.path} is a model for robot {loaded.robot.name!r}, not {robot_config.name!r}: replaying "
                  f"{robot_config.name}'s {robot_config.default_prior} prior; to replay a trained function, {advice}",)
         loaded = None
+    if loaded is not None and model is None and session is not None:
+        _refuse_implicit_model_of_another_log(loaded, session_path)
     if loaded is not None:
         from ..model_io import check_robot
 
@@ -152,6 +154,17 @@ def _resolve(session: Path | None, model: Path | None, config: str | None, prior
     log = add_examples(log, robot_config, examples_file)
     return _Inputs(loaded, session_path, sha256_of_file(session_path), robot_config, log, drop, notes,
                    examples_file=examples_file)
+
+
+def _refuse_implicit_model_of_another_log(loaded: Any, session: Path) -> None:
+    """./model.yaml, picked up without --model, trained on another log than SESSION: refused (as
+    compare-kernels does) rather than replayed with a note, unless --model names it."""
+    from ..fileio import sha256_of_file
+
+    source = loaded.provenance.get("source_log") or {}
+    if source.get("sha256") not in (None, sha256_of_file(session)):
+        raise RetargetError(f"{DEFAULT_MODEL}: trained on another log ({source.get('path')}), not {session}; "
+                            f"pass --model {DEFAULT_MODEL} to replay it on this log anyway, or --prior-only")
 
 
 def _train_advice(config: Any, option: str) -> str:

@@ -26,7 +26,7 @@ def run(
     config: str = typer.Option("herb", "--config", "-c", help="Robot config name (configs/NAME.yaml) or path; it must define priors 'natural' (NP) and 'unnatural' (UP)."),
     users: int = typer.Option(6, "--users", help="Number of simulated operators (>= 2; the paper had 6)."),
     attempts: int = typer.Option(3, "--attempts", help="Grasping attempts per operator and condition (>= 1)."),
-    seed: int = typer.Option(0, "--seed", help="Seed of the whole study: the same seed gives the same study."),
+    seed_text: str = typer.Option("0", "--seed", metavar="N", help="Seed of the whole study: the same seed gives the same study (one whole number; many: --seeds)."),
     seeds: Optional[str] = typer.Option(None, "--seeds", help="Run many studies, e.g. 0-19 or 0,3,7-9, and report distributions over them (the recording shows the first).", show_default=False),
     kernel: str = typer.Option("both", "--kernel", help="Kernel policy of the training: fixed-width, fixed-curvature or both (side by side, the same operators)."),
     width: Optional[float] = typer.Option(None, "--width", help="Fixed-width w (1/rad^2). Default: matched to the curvature, w = c / ||UP - NP offset|| (the first UP correction's fixed-curvature width).", show_default=False),
@@ -56,8 +56,7 @@ def run(
         raise RetargetError(f"--users must be at least 2 for the statistics (got {users})")
     if attempts < 1:
         raise RetargetError(f"--attempts must be at least 1 (got {attempts})")
-    if seed < 0:  # numpy's SeedSequence takes only non-negative seeds
-        raise RetargetError(f"--seed must be a whole number >= 0, got {seed}")
+    seed = _one_seed(seed_text)
     seed_list = parse_seeds(seeds) if seeds is not None else (seed,)
     for option, value in (("--width", width), ("--curvature", curvature)):
         if value is not None and not (np.isfinite(value) and value > 0):
@@ -121,6 +120,20 @@ def run(
                 f"kernels {', '.join(kernels)} (w = {data.width:.3g}, c = {data.curvature:.3g}; {data.kernel_rule}), "
                 + (f"seeds {_seed_text(seed_list)}" if len(seed_list) > 1 else f"seed {seed_list[0]}")
                 + f": {elapsed:.1f} s; recording {out}")
+
+
+def _one_seed(text: str) -> int:
+    """``--seed``: one whole number >= 0 (numpy's SeedSequence takes no negative seeds); a range or a
+    list is what ``--seeds`` takes, and the error says so."""
+    try:
+        value = int(text.strip())
+    except ValueError:
+        value = None
+    if value is None or value < 0:
+        many = "-" in text.strip()[1:] or "," in text
+        hint = f"; to run many studies use --seeds {text.strip()}" if many else ""
+        raise RetargetError(f"--seed must be a whole number >= 0, got {text!r}{hint}")
+    return value
 
 
 def parse_seeds(text: str) -> tuple[int, ...]:

@@ -65,7 +65,7 @@ def run(
     budget: Optional[int] = typer.Option(
         None, "--budget", show_default=False, help="Keep only the newest N kernel terms. Default: all."),
     out: Path = typer.Option(DEFAULT_MODEL, "--out", "-o", help="Model file to write (YAML)."),
-    json_out: bool = typer.Option(False, "--json", help="Print the result as JSON on stdout (tables go to stderr)."),
+    json_out: bool = typer.Option(False, "--json", help="Print the result as JSON on stdout instead of the tables (notes go to stderr)."),
     timestamp: bool = typer.Option(
         False, "--timestamp", help="Record the creation time in the model (otherwise the file is byte-identical "
         "for the same inputs)."),
@@ -120,7 +120,11 @@ def run(
     _print(result, errors, log, robot, angles, out, json_out)
     from .audit import print_audit
 
-    print_audit(audit, json_mode=json_out)  # the mirror's report (issue 5), after the training table
+    from .audit import replay_without
+
+    again = tuple(str(p) for o, v in (("--examples", examples_file), ("--user", user)) if v is not None for p in (o, v))
+    print_audit(audit, json_mode=json_out,  # the mirror's report (issue 5), after the training table
+                replay=lambda numbers: replay_without(session, numbers, out, replay_options=again))
     if json_out:
         emit_json({**_payload(result, errors, log, robot, angles, out, audit), "provenance": provenance.describe()})
 
