@@ -60,13 +60,15 @@ def console(json_mode: bool = False) -> Console:
 ROUNDING_NOISE = 1e-12
 
 
-def print_table(title: str, columns: Sequence[str], rows: Iterable[Sequence[Any]], json_mode: bool = False) -> None:
-    """A table whose cells never break inside a number or a name.
+def print_table(title: str, columns: Sequence[str], rows: Iterable[Sequence[Any]], json_mode: bool = False,
+                keys: int = 1) -> None:
+    """A table whose cells never break inside a number or a name, and are never cut off.
 
     Each column is as wide as its widest cell (a header may wrap between its words). A table wider
-    than the console is printed as several tables side by side in time, not squeezed: each carries
-    the first (key) column and as many further columns as fit, the later ones titled
-    ``(continued)``. Only a single column wider than the whole console wraps, between words.
+    than the console is printed as several tables one after the other, not squeezed: each carries
+    the first ``keys`` (key) columns that name the row and as many further columns as fit, the later
+    ones titled ``(continued)``. A piece that still does not fit (a long text cell, long row names)
+    wraps its widest text between words, down to each column's longest word; rich never crops it.
 
     ``json_mode`` (a command's ``--json``): nothing is printed. One rule for every command: stdout
     carries the JSON document alone, stderr only notes, warnings and progress; the tables' numbers
@@ -76,16 +78,18 @@ def print_table(title: str, columns: Sequence[str], rows: Iterable[Sequence[Any]
         return
     out = console(json_mode)
     cells = [[format_value(v) for v in row] for row in rows]
+    keys = max(1, min(keys, len(columns)))
     natural = [max([_longest_word(str(header))] + [len(row[i]) for row in cells if i < len(row)])
                for i, header in enumerate(columns)]
-    for part, group in enumerate(_column_groups(natural, out.width)):
+    floors = [max([_longest_word(str(header))] + [_longest_word(row[i]) for row in cells if i < len(row)])
+              for i, header in enumerate(columns)]
+    for part, group in enumerate(_column_groups(natural, out.width, keys)):
         table = Table(title=title if part == 0 else "(continued)", title_justify="left")
-        fixed = sum(natural[i] + _CELL_FRAME for i in group) + 1 <= out.width
-        for i in group:
-            # min_width = the widest cell: rich then never wraps a cell, only a header between words.
-            # A group that cannot fit (one very wide text column) lets rich wrap that text between words.
-            exact = natural[i] if fixed or i == 0 else None
-            table.add_column(str(columns[i]), overflow="fold", min_width=exact, max_width=exact)
+        widths = _fit([natural[i] for i in group], [floors[i] for i in group], out.width)
+        for i, width in zip(group, widths):
+            # width = the widest cell (or what fits, never under the longest word): rich then wraps a
+            # cell only between words and never crops the table.
+            table.add_column(str(columns[i]), overflow="fold", width=width)
         for row in cells:
             table.add_row(*(row[i] if i < len(row) else "" for i in group))
         out.print(table)
@@ -99,18 +103,39 @@ def _longest_word(text: str) -> int:
     return max((len(word) for word in text.split()), default=0)
 
 
-def _column_groups(widths: Sequence[int], page: int) -> list[list[int]]:
+#: A column is never folded narrower than this (a number, 4 significant digits with sign and exponent).
+_NARROWEST = 12
+
+
+def _fit(widths: Sequence[int], floors: Sequence[int], page: int) -> list[int]:
+    """Column widths that fit ``page``: the widest column narrowed one character at a time, first
+    down to its floor (its longest word: text wraps between words); if the words alone are wider
+    than the page (a long path), the widest column then folds inside its words, never below
+    ``_NARROWEST`` characters (the page may be too small for that)."""
+    widths = list(widths)
+    for limits in (list(floors), [min(f, _NARROWEST) for f in floors]):
+        while sum(widths) + _CELL_FRAME * len(widths) + 1 > page:
+            slack = [w - f for w, f in zip(widths, limits)]
+            i = max(range(len(widths)), key=lambda k: (slack[k] > 0, widths[k] if slack[k] > 0 else 0))
+            if slack[i] <= 0:
+                break
+            widths[i] -= 1
+    return widths
+
+
+def _column_groups(widths: Sequence[int], page: int, keys: int = 1) -> list[list[int]]:
     """Split column indices into groups whose tables fit ``page`` columns; every group starts
-    with column 0 (the key that names the row)."""
+    with the ``keys`` key columns (those that name the row)."""
     if not widths:
         return [[]]
-    key = widths[0] + _CELL_FRAME + 1
-    groups: list[list[int]] = [[0]]
+    head = list(range(min(keys, len(widths))))
+    key = sum(widths[i] + _CELL_FRAME for i in head) + 1
+    groups: list[list[int]] = [list(head)]
     used = key
-    for i in range(1, len(widths)):
+    for i in range(len(head), len(widths)):
         need = widths[i] + _CELL_FRAME
-        if used + need > page and len(groups[-1]) > 1:
-            groups.append([0])
+        if used + need > page and len(groups[-1]) > len(head):
+            groups.append(list(head))
             used = key
         groups[-1].append(i)
         used += need

@@ -41,10 +41,10 @@ def _collect(monkeypatch) -> list[tuple[str, list[str], list[list]]]:
     seen: list[tuple[str, list[str], list[list]]] = []
     real = console.print_table
 
-    def spy(title, columns, rows, json_mode=False):
+    def spy(title, columns, rows, json_mode=False, **options):
         rows = [list(r) for r in rows]
         seen.append((str(title), [str(c) for c in columns], rows))
-        return real(title, columns, rows, json_mode)
+        return real(title, columns, rows, json_mode, **options)
 
     monkeypatch.setattr(console, "print_table", spy)
     return seen

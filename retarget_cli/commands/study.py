@@ -230,8 +230,10 @@ def _print(title: str, columns: list[str], rows: list[list[Any]], json_mode: boo
     from ..console import print_table
 
     # Titles hold "[min, max]" and "[Wilson 95%]": escaped, or rich reads them as markup and drops them.
+    # A row is named by its kernel and its condition (effect, reference): both repeat in every piece.
+    keys = 2 if len(columns) > 2 and columns[0] == "kernel" and columns[1] in ("condition", "effect", "vs") else 1
     print_table(escape(title), [escape(c) for c in columns], [[escape(v) if isinstance(v, str) else v for v in row]
-                                                              for row in rows], json_mode=json_mode)
+                                                              for row in rows], json_mode=json_mode, keys=keys)
 
 
 def _pct(value: float) -> str:

@@ -146,7 +146,7 @@ def _print_summary(summary: dict[str, Any], rows: list[dict[str, Any]]) -> None:
                      "sign p", "Wilcoxon p"),
                     [(t["method"], t["reference"], t["n"], _number(t["median_difference"]), interval(t),
                       t["method_better"], t["reference_better"], _number(t["sign_test_p"]), _number(t["wilcoxon_p"]))
-                     for t in summary["paired_tests"]])
+                     for t in summary["paired_tests"]], keys=2)
     errors = _errors(rows)
     for e in errors[:10]:
         stdout.print(f"error row: {e['error']}", markup=False)
