@@ -16,6 +16,7 @@ import pytest
 from rich.console import Console
 
 from retarget_cli import cli, console
+from test_words import spy_tables
 
 ROOT = Path(__file__).resolve().parent.parent
 SAMPLE = ROOT / "sample_logs" / "herb_unnatural.mcap"
@@ -42,17 +43,12 @@ def pieces(text: str) -> list[tuple[bool, list[str]]]:
 
 def render(monkeypatch, *args) -> tuple[str, list[tuple[str, list[str], int]]]:
     asked: list[tuple[str, list[str], int]] = []
-    real = console.print_table
-
-    def spy(title, columns, rows, json_mode=False, keys=1):
-        asked.append((str(title), [str(c) for c in columns], keys))
-        return real(title, columns, rows, json_mode, **({"keys": keys} if keys != 1 else {}))
-
+    spy_tables(monkeypatch, lambda title, columns, rows, options: asked.append((title, columns,
+                                                                                 options.get("keys", 1))))
     pages = [Console(file=io.StringIO(), width=PAGE, force_terminal=False, color_system=None, stderr=e)
              for e in (False, True)]
     monkeypatch.setattr(console, "stdout", pages[0])
     monkeypatch.setattr(console, "stderr", pages[1])
-    monkeypatch.setattr(console, "print_table", spy)
     monkeypatch.setattr(sys, "argv", ["retarget", *map(str, args)])
     try:
         cli.main()
@@ -107,15 +103,10 @@ def test_sweeps_tables_fit_80_columns_whole_with_their_keys(monkeypatch):
     rows = _sweep_rows()
     summary = sweep.summarize(rows)
     asked: list = []
-    real = console.print_table
-
-    def spy(title, columns, table_rows, json_mode=False, keys=1):
-        asked.append((str(title), [str(c) for c in columns], keys))
-        return real(title, columns, table_rows, json_mode, **({"keys": keys} if keys != 1 else {}))
-
+    spy_tables(monkeypatch, lambda title, columns, table_rows, options: asked.append((title, columns,
+                                                                                       options.get("keys", 1))))
     page = Console(file=io.StringIO(), width=PAGE, force_terminal=False, color_system=None)
     monkeypatch.setattr(console, "stdout", page)
-    monkeypatch.setattr(console, "print_table", spy)
     _print_summary(summary, rows)
     text = page.file.getvalue()
     check(text, asked)

@@ -37,16 +37,32 @@ def term(header: str) -> str:
     return text.lower()
 
 
-def _collect(monkeypatch) -> list[tuple[str, list[str], list[list]]]:
-    seen: list[tuple[str, list[str], list[list]]] = []
+def spy_tables(monkeypatch, record) -> None:
+    """Call ``record(title, columns, rows, options)`` for every table a command prints, then print it:
+    ``console.print_table`` replaced there and in every module that imported it already."""
+    import importlib
+    import sys
+
+    from retarget_cli import cli
+
+    for module, _help, _epilog in cli.COMMANDS.values():  # imported now: each binds the real function,
+        importlib.import_module(f"retarget_cli.commands.{module}")  # replaced below, restored after
     real = console.print_table
 
     def spy(title, columns, rows, json_mode=False, **options):
         rows = [list(r) for r in rows]
-        seen.append((str(title), [str(c) for c in columns], rows))
+        record(str(title), [str(c) for c in columns], rows, options)
         return real(title, columns, rows, json_mode, **options)
 
     monkeypatch.setattr(console, "print_table", spy)
+    for name, module in list(sys.modules.items()):
+        if name.startswith("retarget_cli.") and getattr(module, "print_table", None) is real:
+            monkeypatch.setattr(module, "print_table", spy)
+
+
+def _collect(monkeypatch) -> list[tuple[str, list[str], list[list]]]:
+    seen: list[tuple[str, list[str], list[list]]] = []
+    spy_tables(monkeypatch, lambda title, columns, rows, options: seen.append((title, columns, rows)))
     return seen
 
 
