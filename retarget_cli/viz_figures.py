@@ -318,6 +318,12 @@ def sweep_box_figure(rows: Sequence[Mapping[str, Any]], summary: Mapping[str, An
     fig = new_figure(max(2.2, height))
     ax = fig.subplots()
     with matplotlib.rc_context(STYLE):
+        ax.set_title("Error per method across the corpus")
+        ax.set_xlabel(f"{metric.replace('_', ' ')} (rad)")
+        ax.set_ylabel("method (n = sessions)")
+        if not shown:  # every row an error row: the figure says so rather than failing the command
+            ax.text(0.5, 0.5, "no session measured", transform=ax.transAxes, ha="center", va="center")
+            return fig
         data = [values[m["method"]] for m in shown]
         positions = np.arange(len(shown), dtype=float)
         boxes = ax.boxplot(data, positions=positions, orientation="horizontal", widths=0.6, patch_artist=True,
@@ -332,9 +338,6 @@ def sweep_box_figure(rows: Sequence[Mapping[str, Any]], summary: Mapping[str, An
         ax.invert_yaxis()
         if wants_log([v for d in data for v in d]):
             ax.set_xscale("log")
-        ax.set_xlabel(f"{metric.replace('_', ' ')} (rad)")
-        ax.set_ylabel("method (n = sessions)")
-        ax.set_title("Error per method across the corpus")
     return fig
 
 

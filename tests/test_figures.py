@@ -265,3 +265,11 @@ def test_figures_into_a_file_is_a_one_line_error_before_any_work(monkeypatch, ca
     assert code == 2 and out == ""
     assert err.strip().splitlines() == [f"error: --figures {taken}: exists and is not a folder"]
     assert not (tmp_path / "c.rrd").exists() and taken.read_text() == "not a folder"
+
+
+def test_a_sweep_with_only_error_rows_still_writes_its_figure(tmp_path):
+    rows = [{"session": "a.mcap", "method": None, "error": "a.mcap: not a session log"}]
+    summary = {"error_metric": "loo_error", "methods": []}
+    written = viz_figures.write_sweep_figures(tmp_path, rows, summary)
+    assert sorted(p.name for p in written) == ["error_per_method.png", "error_per_method.svg"]
+    _check_files(tmp_path, ["error_per_method"])
