@@ -14,7 +14,7 @@ payloads), so tests read each figure's data back (axes limits, line data) agains
   o_j(x) (rad) along each operator angle through example n, for the joint it corrects most),
   ``width_vs_correction`` (fig 4: each stored term's reach (rad) against its correction |a_i| (rad)),
   ``front_<y>_vs_<x>`` (each family's sweep points and Pareto front, one per plane of
-  ``compare.FRONT_PLANES``).
+  ``compare.FRONT_PLANES`` whose metrics were measured: without intended poses, the far-change planes).
 - ``study_figures(payload)``: ``success_and_time`` (fig 6: success % of attempts with Wilson 95%
   intervals and time of successful grasps (s) with t 95% intervals, per condition and kernel).
 - ``sweep_figures(rows, summary)``: ``error_per_method`` (a box per method of the ranking error
@@ -118,8 +118,9 @@ def compare_figures(result: Any) -> dict[str, Figure]:
     for n in sliced_examples(result):
         figures[f"slices_example_{n}"] = slice_figure(result, n)
     figures["width_vs_correction"] = width_figure(result)
-    for d in result.fronts:
-        figures[f"front_{d.y}_vs_{d.x}"] = front_figure(result, d.y, d.x)
+    for d in result.fronts:  # a plane with nothing measured (no intended poses: no visited error) is left out
+        if any(getattr(m, d.y) is not None and getattr(m, d.x) is not None for m in result.metrics):
+            figures[f"front_{d.y}_vs_{d.x}"] = front_figure(result, d.y, d.x)
     return figures
 
 
