@@ -6,7 +6,7 @@ Its inputs come from ``commands.common.load_inputs``, which ``compare-kernels`` 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any, List, Optional
 
 import numpy as np
 import typer
@@ -16,7 +16,8 @@ from ..audit import AuditReport, AuditThresholds, audit_training, report_rows
 from ..console import console, emit_json, print_table
 from ..errors import RetargetError
 from .paths import bundled_sample_fallback
-from .common import BVH_SCALE, USER, examples_option, examples_provenance, load_inputs, read_options, strict_option
+from .common import BVH_SCALE, JOINT_MAP, USER, examples_option, examples_provenance, load_inputs, read_options, strict_option
+from .common import XACRO_ARG
 
 _T = AuditThresholds()
 #: Shown after the options by ``retarget audit --help`` (defaults from ``AuditThresholds``).
@@ -113,13 +114,15 @@ def run(
     json_out: bool = typer.Option(
         False, "--json", help="Print the report as JSON on stdout instead of the table (notes go to stderr)."),
     bvh_scale: Optional[str] = BVH_SCALE,
+    joint_map: Optional[str] = JOINT_MAP,
     user: Optional[int] = USER,
     strict: bool = strict_option(),
+    xacro_arg: Optional[List[str]] = XACRO_ARG,
 ) -> None:
     """Check each example as it would be taken and print the flags with reasons and numbers."""
     from ..retargeter import TrainingSettings
 
-    inputs = load_inputs(session, config, prior, drop, examples_file, options=read_options(bvh_scale, user), strict=strict)
+    inputs = load_inputs(session, config, prior, drop, examples_file, options=read_options(bvh_scale, user, joint_map), strict=strict)
     if not len(inputs.examples) and inputs.session.examples.skipped:  # every example skipped: say why
         from .common import no_examples_error
 
@@ -133,18 +136,24 @@ def run(
         console(json_out).print(f"note: {note}")
     ex = inputs.examples
     unchecked = tuple(int(n) for n in ex.numbers[ex.used & ~np.isfinite(ex.x).all(axis=1)])
-    given = (("--config", config), ("--prior", prior), ("--kernel", kernel), ("--width", width),
-             ("--curvature", curvature), ("--learning-rate", learning_rate), ("--drop", drop),
-             ("--examples", examples_file), ("--bvh-scale", bvh_scale), ("--user", user))
-    train_options = tuple(str(part) for option, value in given if value is not None for part in (option, value))
+    reading = (("--examples", examples_file), ("--bvh-scale", bvh_scale), ("--joint-map", joint_map),
+               ("--user", user), *(("--xacro-arg", a) for a in xacro_arg or ()))
+    training = (("--config", config), ("--prior", prior), ("--kernel", kernel), ("--width", width),
+                ("--curvature", curvature), ("--learning-rate", learning_rate), ("--drop", drop))
     print_audit(report, json_mode=json_out, unchecked=unchecked,
-                replay=lambda numbers: replay_without(session, numbers, train_options=train_options))
+                replay=lambda numbers: replay_without(session, numbers, train_options=_words(training + reading),
+                                                      replay_options=_words(reading)))
     if json_out:
         emit_json({"tool": f"retarget {__version__}", "session": str(session), "session_sha256": inputs.sha256,
                    "config": str(inputs.config.path), "config_sha256": inputs.config.sha256,
                    "examples_file": examples_provenance(examples_file),
                    "prior": inputs.prior.name, "settings": settings.describe(), **report.as_dict(),
                    "unchecked": list(unchecked)})
+
+
+def _words(options: tuple[tuple[str, Any], ...]) -> tuple[str, ...]:
+    """The options given (value not None) as command-line words, in order."""
+    return tuple(str(part) for option, value in options if value is not None for part in (option, value))
 
 
 def _thresholds(side_effect: float, conflict_distance: float) -> AuditThresholds:

@@ -5,7 +5,8 @@ robot the log names, else ``herb``) and reads the log with that config's session
 ``load_inputs`` goes on to the arrays that ``audit`` and ``compare-kernels`` analyse (limits, arm
 angles, examples, prior, intended poses); ``parse_drop`` is the one parser of ``--drop``;
 ``examples_option`` the one declaration of ``--examples FILE.yaml`` (``logs.examples_file``),
-``package_path_option`` of ``--package-path DIR`` and ``strict_option`` of ``--strict``.
+``package_path_option`` of ``--package-path DIR``, ``XACRO_ARG`` of ``--xacro-arg NAME:=VALUE`` and
+``strict_option`` of ``--strict``.
 Heavy modules are imported inside the functions so that ``retarget --help`` stays fast.
 """
 
@@ -27,8 +28,9 @@ from ..fileio import sha256_of_file
 #: commands take ``bvh_scale: Optional[str] = BVH_SCALE`` and pass ``read_options(bvh_scale)``).
 BVH_SCALE = typer.Option(
     None, "--bvh-scale", metavar="M|UNIT",
-    help="BVH sessions: metres per BVH unit (e.g. 0.01) or a unit: m, cm, mm, in, cmu (the CMU database's "
-    "1/0.45 inch). Default: the unit that makes the actor's standing height nearest 1.7 m (said in a note).",
+    help="BVH sessions: metres per BVH unit (e.g. 0.01) or a unit: m, dm, cm, mm, in, ft, cmu (the CMU database's "
+    "1/0.45 inch). Default: among the units making the actor a person of 1.0-2.4 m (height from the feet to the head), "
+    "the one nearest 1.7 m (said in a note).",
     show_default=False)
 
 
@@ -40,11 +42,29 @@ USER = typer.Option(
     "Default: the user present at the examples, facing the sensor and nearest the centre, else tracked longest.")
 
 
-def read_options(bvh_scale: str | None = None, user: int | None = None) -> Any:
-    """The reader options of the shared SESSION options (``logs.formats.ReadOptions``)."""
+#: ``--joint-map FILE.yaml``, declared once for every command that takes SESSION (commands take
+#: ``joint_map: Optional[str] = JOINT_MAP`` and pass ``read_options(bvh_scale, user, joint_map)``).
+JOINT_MAP = typer.Option(
+    None, "--joint-map", metavar="FILE.yaml", show_default=False,
+    help="BVH sessions: which clip joint plays each tracker joint ('joints: {neck: Neck1, left_shoulder: LeftArm, ...}'), "
+    "overriding the structural finder joint by joint; replaces the config's session.joint_map. "
+    "`retarget inspect CLIP --joint-map -` prints one to edit.")
+
+
+def read_options(bvh_scale: str | None = None, user: int | None = None, joint_map: str | None = None) -> Any:
+    """The reader options of the shared SESSION options (``logs.formats.ReadOptions``); ``joint_map``
+    is read here (``logs.joint_map``), so a bad map is refused before the session is read."""
     from ..logs.formats import ReadOptions
 
-    return ReadOptions(bvh_scale=bvh_scale, user=user)
+    mapping = None
+    if joint_map is not None:
+        from ..logs.joint_map import PRINT, read_joint_map
+
+        if joint_map == PRINT:
+            raise RetargetError("--joint-map -: only `retarget inspect CLIP --joint-map -` prints a map; "
+                                "give the other commands a file")
+        mapping = tuple(read_joint_map(joint_map).items())
+    return ReadOptions(bvh_scale=bvh_scale, user=user, joint_map=mapping)
 
 
 def parse_drop(text: str | None) -> tuple[int, ...]:
@@ -99,6 +119,23 @@ def no_examples_error(session: Path, log: Any, purpose: str) -> RetargetError:
         where = ("no example topic: /retarget/examples, a joint-state topic named '*example*' or session.example_topic; "
                  "or give examples after the fact with --examples FILE.yaml")
     return RetargetError(f"{session}: the session has no examples {purpose} ({where})")
+
+
+def _use_xacro_args(values: list[str] | None) -> list[str] | None:
+    from ..config import use_command_xacro_args
+
+    use_command_xacro_args(values)
+    return values
+
+
+#: ``--xacro-arg NAME:=VALUE`` (repeatable), declared once for every command that takes ``--config``
+#: (commands take ``xacro_arg: Optional[List[str]] = XACRO_ARG``). Its callback hands the values to
+#: ``config.use_command_xacro_args`` as the command line is parsed (and resets them when the option
+#: is not given), so every robot config the command loads expands its xacro ``urdf`` with them.
+XACRO_ARG = typer.Option(
+    None, "--xacro-arg", metavar="NAME:=VALUE", callback=_use_xacro_args, show_default=False,
+    help="An argument of the robot's xacro file (a config whose 'urdf' is a .xacro), as `xacro` takes it, e.g. "
+    "hand:=false; repeatable; over the config's own 'xacro_args'.")
 
 
 PACKAGE_PATH_HELP = ("Folder in which to find package://NAME/... meshes of the URDF (NAME/ inside it, or the package "

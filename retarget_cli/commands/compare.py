@@ -22,9 +22,10 @@ from ..compare import METHOD_DEFINITIONS, METRIC_DEFINITIONS
 from ..config import bundled_data_dir
 from ..errors import RetargetError
 from .paths import bundled_sample_fallback
-from .common import (BVH_SCALE, USER, examples_option, examples_provenance, package_path_option, read_options,
+from .common import (BVH_SCALE, JOINT_MAP, USER, examples_option, examples_provenance, package_path_option, read_options,
                      strict_option)
 from .paths import figures_option, make_folder
+from .common import XACRO_ARG
 
 # Installed, sample_logs/ ships inside the package (config.bundled_data_dir); in a checkout it is the repository's.
 BUNDLED_SAMPLE = bundled_data_dir("sample_logs") / "herb_unnatural.mcap"
@@ -88,8 +89,10 @@ def run(
     package_path: Optional[List[Path]] = package_path_option(),
     figures: Optional[Path] = figures_option("slices through examples (figs 3/10), width vs correction (fig 4), the Pareto fronts"),
     bvh_scale: Optional[str] = BVH_SCALE,
+    joint_map: Optional[str] = JOINT_MAP,
     user: Optional[int] = USER,
     strict: bool = strict_option(),
+    xacro_arg: Optional[List[str]] = XACRO_ARG,
 ) -> None:
     """Compare kernel families on one session as a fair fight: a sweep of fixed widths and of fixed
     curvatures, the fixed widths matched to the reference curvature (same achieved curvature, same
@@ -115,7 +118,7 @@ def run(
     if old_curvature is not None:  # lists are plural in every command (--widths, --curvatures, --seeds)
         say.print("note: --curvature is now --curvatures (the old spelling still works)", markup=False)
     try:
-        inputs = load_inputs(path, config, prior, drop, examples_file, options=read_options(bvh_scale, user), strict=strict)
+        inputs = load_inputs(path, config, prior, drop, examples_file, options=read_options(bvh_scale, user, joint_map), strict=strict)
     except RetargetError as exc:
         if config_option is None and trained_with is not None and _names_config_joints(str(exc), config):
             # The config came from the model: say so, or a joint-name mismatch reads as a mystery.

@@ -9,13 +9,14 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any, Optional, List
 
 import typer
 
 from .. import __version__
 from ..errors import RetargetError
 from .paths import figures_option
+from .common import XACRO_ARG
 
 KERNEL_CHOICES = ("fixed-width", "fixed-curvature", "both")
 TABLE_MARGINS = (0.0, 0.05, 0.10)  # printed; the JSON has every margin 0..10%
@@ -35,6 +36,7 @@ def run(
     out: Path = typer.Option(Path("study.rrd"), "--out", "-o", help="Recording to write (.rrd): every user's training paths and examples, reaches, condition results."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON document on stdout instead of the tables (progress and notes go to stderr)."),
     figures: Optional[Path] = figures_option("success and time per condition with intervals (fig 6), of the first seed"),
+    xacro_arg: Optional[List[str]] = XACRO_ARG,
 ) -> None:
     """Simulate operators training NP and UP, then grasping a bottle on a table in four conditions.
 

@@ -8,7 +8,7 @@ the robot the log names in its metadata, else ``herb``.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any, Optional, List
 
 import numpy as np
 import typer
@@ -17,7 +17,8 @@ from ..config import OPERATOR_ANGLES
 from ..console import config_label, emit_json, print_table
 from ..errors import RetargetError
 from .paths import bundled_sample_fallback
-from .common import BVH_SCALE, USER, examples_option, examples_provenance, no_examples_error, parse_drop, read_options, read_with_config, strict_option
+from .common import BVH_SCALE, JOINT_MAP, USER, examples_option, examples_provenance, no_examples_error, parse_drop, read_options, read_with_config, strict_option
+from .common import XACRO_ARG
 
 DEFAULT_MODEL = Path("model.yaml")
 
@@ -70,8 +71,10 @@ def run(
         False, "--timestamp", help="Record the creation time in the model (otherwise the file is byte-identical "
         "for the same inputs)."),
     bvh_scale: Optional[str] = BVH_SCALE,
+    joint_map: Optional[str] = JOINT_MAP,
     user: Optional[int] = USER,
     strict: bool = strict_option(),
+    xacro_arg: Optional[List[str]] = XACRO_ARG,
 ) -> None:
     """Train the offset o(x) on a session's examples and write MODEL.yaml.
 
@@ -90,7 +93,7 @@ def run(
 
     drop_numbers = parse_drop(drop)
     check_output(out, "--out", "model.yaml")
-    log, robot = read_with_config(session, config, read_session, examples_file, options=read_options(bvh_scale, user), strict=strict)
+    log, robot = read_with_config(session, config, read_session, examples_file, options=read_options(bvh_scale, user, joint_map), strict=strict)
     the_prior = _prior(prior, robot, log)
     settings = TrainingSettings.from_kernel_defaults(
         robot.kernel, policy=kernel, width=width, curvature=curvature, learning_rate=learning_rate,
@@ -122,7 +125,10 @@ def run(
 
     from .audit import replay_without
 
-    again = tuple(str(p) for o, v in (("--examples", examples_file), ("--user", user)) if v is not None for p in (o, v))
+    from .audit import _words
+
+    again = _words((("--examples", examples_file), ("--bvh-scale", bvh_scale), ("--joint-map", joint_map),
+                    ("--user", user), *(("--xacro-arg", a) for a in xacro_arg or ())))
     print_audit(audit, json_mode=json_out,  # the mirror's report (issue 5), after the training table
                 replay=lambda numbers: replay_without(session, numbers, out, replay_options=again))
     if json_out:

@@ -41,7 +41,11 @@ Streams:
   warning that names each user's evidence. A
   joint-like frame name hanging from another joint-like frame (a nested skeleton's relative
   translations, or a humanoid robot's links: NAO's ``Head`` under ``Neck``) is not a joint; its
-  user is passed over while another exists and refused (one-line error) otherwise.
+  user is passed over while another exists; otherwise the skeleton is a transform tree (tf or Foxglove
+  users publishing ``torso -> neck -> head``): the file is read a second time keeping the skeleton's
+  messages, and each transform is composed along its parent chain to the tree's root, the sensor frame,
+  with static transforms (topics ending ``tf_static``, latched) (``logs.tftree``); the names are then
+  matched on the composed positions. Flat skeletons are read in one pass, as before.
 - examples: ``config.session.example_topic``, else ``/retarget/examples``, else a joint-state
   topic whose name contains "example". Each labels the skeleton frame with the same log time,
   else the nearest within ``config.session.example_tolerance_ms``; an example with no frame that
@@ -55,7 +59,8 @@ Streams:
 Gaps: a joint missing from a frame, or reported with confidence below
 ``config.session.min_confidence``, is NaN in that frame. User-caused problems (empty file, not
 MCAP, corrupt records, no skeleton topic, a message not matching its schema, non-finite
-skeleton or intended positions, log times going backwards) raise a one-line ``RetargetError``.
+skeleton or intended positions, log times going backwards, a log time of 2^63 ns or later on a stream
+read: times are int64 ns) raise a one-line ``RetargetError``; names quoted from the file are clipped.
 A median frame rate outside 1 Hz..1 kHz is a warning naming the likely unit mistake
 (``session.rate_warnings``).
 """
@@ -63,14 +68,14 @@ A median frame rate outside 1 Hz..1 kHz is a warning naming the likely unit mist
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 from mcap.records import Channel, Message, Metadata, Schema
 
 from ..config import RobotConfig, SessionDefaults
-from ..errors import RetargetError
+from ..errors import RetargetError, clipped
 from ..session import (EXAMPLES_TOPIC, INTENDED_TOPIC, SKELETON_JOINTS, Examples, LogDamage, Session, StreamInfo, nearest_frames,
                        rate_warnings)
 from . import decoders, formats, operator, protobuf, ros1, schemas
@@ -80,6 +85,7 @@ from .writer import METADATA_NAME
 
 _MAGIC = b"\x89MCAP0\r\n"
 _JOINT_INDEX = {name: i for i, name in enumerate(SKELETON_JOINTS)}
+_TIME_LIMIT = 1 << 63  # log times at or past this do not fit the int64 nanoseconds the reader keeps
 _USERS = 1 << 16  # code = user * len(SKELETON_JOINTS) + joint; user 0 = no suffix
 # MCAP does not require messages in log-time order (`mcap doctor` only warns); this reader reads in
 # file order, which keeps one streaming pass for indexed, summary-less and truncated files alike.
@@ -107,7 +113,7 @@ class LogContents:
 
 #: File suffixes ``read_session`` reads (lower case): MCAP, ROS 1 bags, rosbag2 SQLite files, BVH clips.
 #: ``retarget sweep`` searches folders for these.
-SESSION_SUFFIXES: tuple[str, ...] = (".mcap", ".bag", ".db3", ".bvh")
+SESSION_SUFFIXES: tuple[str, ...] = formats.SESSION_SUFFIXES
 
 
 def read_session(path: str | os.PathLike[str], config: RobotConfig | None = None,
@@ -124,13 +130,28 @@ def read_log(path: str | os.PathLike[str], config: RobotConfig | None = None,
     path = Path(path)
     settings = config.session if config is not None else SessionDefaults()
     kind = formats.kind_of(path)
+    notes: list[str] = []
+    if kind == "folder":  # no metadata.yaml: the one recording inside, with a note, or a one-line error
+        path, kind, note = _recording_in_folder(path)
+        notes.append(note)
     if kind == "bvh":  # motion capture: no topics, an actor as the operator (logs/bvh.py)
         from .bvh import read_bvh
 
-        session, size = read_bvh(path, (options or formats.ReadOptions()).bvh_scale)
+        options = options or formats.ReadOptions()
+        joint_map = options.joint_map if options.joint_map is not None else settings.joint_map
+        session, size = read_bvh(path, options.bvh_scale, dict(joint_map) if joint_map else None)
+        if notes:
+            session = replace(session, warnings=(*notes, *session.warnings))
         stream = session.skeleton_stream
         return LogContents(session, [TopicInfo(stream.topic, stream.schema, stream.encoding, stream.messages)], size)
-    scan = _Scan(path, settings, user=(options or formats.ReadOptions()).user)
+    user = (options or formats.ReadOptions()).user
+    try:
+        return _scan_and_assemble(path, kind, _Scan(path, settings, user=user, warnings=list(notes)))
+    except _TreeNeeded:  # joints hang from joints: read again, keeping the skeleton's messages to compose the tree
+        return _scan_and_assemble(path, kind, _Scan(path, settings, user=user, warnings=list(notes), tree=True))
+
+
+def _scan_and_assemble(path: Path, kind: str, scan: _Scan) -> LogContents:
     if kind in ("bag", "rosbag2"):  # ROS bags: the same pass, fed by rosbags (logs/bags.py)
         from .bags import scan_bag
 
@@ -150,10 +171,26 @@ def check_example_joints(examples: Examples, arm_joints: tuple[str, ...], where:
             continue
         used = np.flatnonzero(np.isfinite(examples.targets[:, k]))
         first = int(examples.numbering()[used[0]]) if used.size else 0
-        raise RetargetError(f"{where}: example {first} names joint {name!r}; valid: {', '.join(arm_joints)}")
+        raise RetargetError(f"{where}: example {first} names joint {_q(name)}; valid: {', '.join(arm_joints)}")
 
 
 # ----------------------------------------------------------------------------- opening
+
+
+def _recording_in_folder(folder: Path) -> tuple[Path, str, str]:
+    """The one session file in a folder without ``metadata.yaml`` (a rosbag2 recording whose metadata
+    was lost, or a folder holding one log), its kind and a note; else a one-line error."""
+    if not folder.exists():
+        raise RetargetError(f"{folder}: no such file")
+    found = formats.session_files_in(folder)
+    if len(found) != 1:
+        held = ", ".join(clipped(p.name, 80) for p in found[:5]) or "no .mcap, .bag, .db3 or .bvh file"
+        raise RetargetError(f"{folder}: a folder without metadata.yaml is not a rosbag2 recording (it holds {held}); "
+                            "name one session file in it instead")
+    inner = found[0]
+    note = (f"{folder}: no metadata.yaml; read {inner.name}, the one recording inside, alone "
+            "(its message counts are not checked against the folder's metadata)")
+    return inner, formats.kind_of(inner), note
 
 
 def _check_file(path: Path) -> int:
@@ -164,13 +201,12 @@ def _check_file(path: Path) -> int:
     try:
         size = path.stat().st_size
         with open(path, "rb") as handle:
-            head = handle.read(len(_MAGIC))
+            head = handle.read(4096)  # enough to tell an LFS pointer or a URDF (formats.not_a_session)
     except OSError as exc:
         raise RetargetError(f"{path}: cannot read ({exc.strerror})") from exc
-    if size == 0:
-        raise RetargetError(f"{path}: empty file (0 bytes), not an MCAP log")
-    if head != _MAGIC:
-        raise RetargetError(f"{path}: not an MCAP file (no MCAP magic at the start)")
+    if head[:len(_MAGIC)] != _MAGIC:
+        reason = formats.not_a_session(path, head, size)
+        raise RetargetError(f"{path}: {reason or 'not an MCAP file (no MCAP magic at the start)'}")
     return size
 
 
@@ -194,15 +230,20 @@ class _SkeletonStream:
     split by another user's messages, nor by robot links that happen to carry joint-like names.
     A frame name is classified once, when first seen: a joint frame hanging from another joint
     frame is nested (relative translations) and is not read as a joint; a user with nested frames
-    is read only if no other user is available, and then refused (see ``_choose_users``).
+    is read only if no other user is available, and then as a transform tree (``compose_tree``, the second pass).
     """
 
     def __init__(
-        self, path: Path, topic: str, schema: str, encoding: str, decode, parents, min_confidence: float, window_ns: int
+        self, path: Path, topic: str, schema: str, encoding: str, decode, parents, min_confidence: float, window_ns: int,
+        poses=None,
     ) -> None:
-        self.where = f"{path}: topic {topic}"
+        self.where = f"{path}: topic {clipped(topic, 200)}"
         self.topic, self.schema, self.encoding, self.decode = topic, schema, encoding, decode
         self.parents = parents  # decoded only for messages bringing a joint-like frame name not seen before
+        # A transform tree (``poses``: the factory of the local-pose decoder): messages kept raw, nesting
+        # not refused; ``compose_tree`` turns translations into root-frame positions before ``build``.
+        self.poses = poses
+        self.raw: list[bytes] = []
         self.min_confidence = min_confidence
         self.window_ns = window_ns
         self.codes: list[int] = []
@@ -226,6 +267,8 @@ class _SkeletonStream:
     def add(self, log_time: int, data: bytes) -> None:
         index = self.messages
         self.messages += 1
+        if self.poses is not None:
+            self.raw.append(data)
         if self.last_time is not None and log_time < self.last_time:
             raise RetargetError(
                 f"{self.where} message {index}: log time {log_time} ns goes backwards "
@@ -293,7 +336,7 @@ class _SkeletonStream:
             if any(not isinstance(name, str) for name in new):
                 raise TypeError("child_frame_id is not a string")
             parent_of: dict = {}
-            if any(canonical_joint(name)[0] is not None for name in new):
+            if self.poses is None and any(canonical_joint(name)[0] is not None for name in new):
                 try:
                     parent_of = dict(zip(key, self.parents(data)))
                 except (decoders.DecodeError, KeyError, TypeError, AttributeError, ValueError):
@@ -318,6 +361,76 @@ class _SkeletonStream:
         if len(self._names) < 65536:  # bounded: whole-frame logs with gaps see many subsets
             self._names[key] = info
         return info
+
+    def decode_poses(self) -> list[tuple[list, list, list]]:
+        """Every message's local poses (a transform tree), one-line errors naming the message."""
+        decode = self.poses()
+        found = []
+        for index, data in enumerate(self.raw):
+            try:
+                children, parents, values = decode(data)
+            except (decoders.DecodeError, KeyError, TypeError, AttributeError, ValueError) as exc:
+                raise RetargetError(f"{self.where} message {index} does not match schema {self.schema} ({_reason(exc)})") from None
+            found.append((children, parents, values))
+        return found
+
+    def compose_tree(self, static: list[tuple[list, list, list]], static_topics: list[str]) -> list[str]:
+        """Replace each joint reading's translation (relative to its parent) by its position in the tree's
+        root frame (``logs.tftree``), with ``static`` transforms (latched, every time); readings whose chain
+        reaches no root are left out (gaps). Returns notes."""
+        from .tftree import compose
+
+        names: dict[str, int] = {}
+        ids = lambda seq: [names.setdefault(n if isinstance(n, str) else "", len(names)) for n in seq]  # noqa: E731
+        children, parents, values, message = [], [], [], []
+        counts = np.diff(np.asarray([*self.message_starts, len(self.codes)], dtype=np.int64))
+        kept = []  # reading index of each entry of self.codes, in order
+        for index, (child, parent, local) in enumerate(self.decode_poses()):
+            if counts[index]:
+                if len(child) != counts[index]:
+                    raise RetargetError(f"{self.where} message {index} does not match schema {self.schema} (transform count)")
+                kept.extend(range(len(children), len(children) + len(child)))
+            children += ids(child)
+            parents += ids(parent)
+            values += local
+            message += [index] * len(child)
+        for child, parent, local in static:
+            children += ids(child)
+            parents += ids(parent)
+            values += local
+            message += [-1] * len(child)
+        message_of = np.asarray(message, dtype=np.int64)
+        horizon = message_of.copy()
+        codes = np.asarray(self.codes, dtype=np.int64)
+        kept_at = np.asarray(kept, dtype=np.int64)
+        joint = codes >= 0
+        if joint.any():  # a joint reading's parent may come later in the same tracker frame
+            key = (codes[joint] // len(SKELETON_JOINTS)) * (int(np.max(self.frames)) + 1) + np.asarray(self.frames)[joint]
+            groups, inverse = np.unique(key, return_inverse=True)
+            last = np.full(groups.size, -1, dtype=np.int64)
+            np.maximum.at(last, inverse, message_of[kept_at[joint]])
+            horizon[kept_at[joint]] = last[inverse]
+        try:
+            local = np.asarray(values, dtype=np.float64).reshape(-1, 7)
+        except (TypeError, ValueError, OverflowError):
+            raise RetargetError(f"{self.where}: a transform's translation or rotation is not a number") from None
+        tree = compose(np.asarray(children, dtype=np.int64), np.asarray(parents, dtype=np.int64), local, message_of, horizon)
+        self.xyz = tree.positions[kept_at].reshape(-1).tolist()
+        unresolved = joint & ~tree.resolved[kept_at]
+        notes = []
+        if unresolved.any():
+            self.codes = np.where(unresolved, -1, codes).tolist()
+            notes.append(f"{self.topic}: {int(unresolved.sum())} joint readings left out: their parent chain reaches no "
+                         "root frame (a parent not yet published, a cycle, or a zero quaternion on the way)")
+        frame_names = {v: k for k, v in names.items()}
+        roots = sorted({frame_names[int(r)] for r in tree.root[kept_at[joint & tree.resolved[kept_at]]]})
+        static_text = f", with static transforms from {', '.join(map(_q, static_topics))}" if static_topics else ""
+        notes.append(f"{self.topic}: a transform tree: joint positions composed along their parent chains to the root "
+                     f"frame {', '.join(_q(r) for r in roots[:3]) or 'none'}{static_text}")
+        if len(roots) > 1:
+            notes.append(f"{self.topic}: joints hang from {len(roots)} separate root frames; their positions are "
+                         "not in one frame")
+        return notes
 
     def skeleton_frames(self) -> int:
         """Frames of the busiest user (0: the stream holds no skeleton joint)."""
@@ -358,7 +471,7 @@ class _SkeletonStream:
                 "(the later reading kept); if log times are not capture times (a coarse /clock), frames have been merged"
             )
         if self.unknown_names:
-            shown = ", ".join(sorted(map(str, self.unknown_names))[:6])
+            shown = ", ".join(_q(n, False) for n in sorted(map(str, self.unknown_names))[:6])
             notes.append(f"{self.topic}: ignored {len(self.unknown_names)} frame names that are not skeleton joints ({shown})")
         return times, positions, notes
 
@@ -385,7 +498,7 @@ class _SkeletonStream:
         - Joint readings, not frames, measure how long a user was tracked (a robot link with a
           joint-like name, published at 100 Hz, has many one-joint frames). Users with nested joint
           frames are a robot's links or a hierarchical skeleton: passed over while another user
-          exists, refused otherwise.
+          exists, read as a transform tree otherwise (``_TreeNeeded``: the reader's second pass).
         - openni_tracker gives a person it lost and found again a new id (``torso_1``, later
           ``torso_2``): users whose time spans do not overlap any taken user's are one operator's
           consecutive tracks and are read as one; a user tracked at the same time is another person
@@ -401,7 +514,7 @@ class _SkeletonStream:
         if passed:
             _, name, parent = self.nested[passed[0]]
             notes.append(f"{self.topic}: ignored user(s) {', '.join(map(str, passed))}: joint-like frames hang from other "
-                         f"joint frames ({name!r} under {parent!r}), a robot's links or a nested skeleton, not a tracked person")
+                         f"joint frames ({_q(name)} under {_q(parent)}), a robot's links or a nested skeleton, not a tracked person")
         if user is not None:
             if user not in spans:
                 listing = ", ".join(f"{u} ({spans[u][2]} frames)" for u in sorted(spans))
@@ -430,13 +543,8 @@ class _SkeletonStream:
                 rest = f"; left out users seen beside them: {', '.join(map(str, others))}" if others else ""
                 notes.append(f"{self.topic}: several tracked users ({listing}); users {', '.join(map(str, sorted(taken)))} "
                              f"are never tracked together, read as one operator tracked again under a new id{rest}")
-        nested = [self.nested[u] for u in taken if u in self.nested]
-        if nested:  # no flat user to read instead: refuse rather than read relative translations
-            message, name, parent = min(nested)
-            raise RetargetError(
-                f"{self.where} message {message}: joint frame {name!r} hangs from joint frame {parent!r}; "
-                "only skeletons whose joints all hang from one sensor frame are read"
-            )
+        if any(u in self.nested for u in taken):  # no flat user to read instead: a transform tree, composed
+            raise _TreeNeeded()
         return np.asarray(sorted(taken), dtype=np.int64)
 
     def _numbers(self, values: list, what: str) -> np.ndarray:
@@ -466,6 +574,10 @@ class _SkeletonStream:
         return int(np.searchsorted(np.asarray(self.message_starts), transform, side="right") - 1)
 
 
+class _TreeNeeded(Exception):
+    """The skeleton is a transform tree (joints under joints): the file is read again keeping its messages."""
+
+
 class _JointStream:
     """Joint-state messages of one channel, kept raw and decoded only if the stream is used.
 
@@ -474,7 +586,7 @@ class _JointStream:
     """
 
     def __init__(self, path: Path, topic: str, schema: str, encoding: str, decode) -> None:
-        self.where = f"{path}: topic {topic}"
+        self.where = f"{path}: topic {clipped(topic, 200)}"
         self.topic, self.schema, self.encoding, self.decode = topic, schema, encoding, decode
         self.times: list[int] = []
         self.data: list[bytes] = []
@@ -547,9 +659,23 @@ class _JointStream:
 
 def _frame_names(stream: _SkeletonStream) -> str:
     """The frame names a skeleton-schema topic held, for the error when none is a joint."""
-    names = sorted(map(str, stream.unknown_names))
-    names += [f"{name} under {parent}" for _, name, parent in stream.nested.values()]
+    names = [_q(n, False) for n in sorted(map(str, stream.unknown_names))[:7]]
+    names += [f"{_q(name, False)} under {_q(parent, False)}" for _, name, parent in stream.nested.values()]
     return ", ".join(names[:6]) + (", ..." if len(names) > 6 else "") if names else "none"
+
+
+def _q(name: object, quoted: bool = True) -> str:
+    """A name from the file (frame, topic, joint, schema) as error text: at most 60 characters and its size."""
+    text = repr(name) if quoted else str(name)
+    return clipped(text, 60)
+
+
+def _listing(items: list[str], limit: int = 20) -> str:
+    """``a, b, c`` of at most ``limit`` items, then how many more (a file may hold thousands of topics)."""
+    if not items:
+        return "none"
+    more = f", ... ({len(items) - limit} more)" if len(items) > limit else ""
+    return ", ".join(items[:limit]) + more
 
 
 def _is_float(value: object) -> bool:
@@ -571,8 +697,8 @@ def _short(value: object) -> str:
 
 def _reason(exc: Exception) -> str:
     if isinstance(exc, KeyError):
-        return f"missing field {exc.args[0]!r}"
-    return str(exc) or type(exc).__name__
+        return f"missing field {_q(exc.args[0])}"
+    return clipped(str(exc), 400) or type(exc).__name__
 
 
 # ----------------------------------------------------------------------------- the pass
@@ -593,6 +719,7 @@ class _Scan:
     truncated: bool = False
     user: int | None = None  # --user: the tracked user who is the operator (None: logs.operator chooses)
     damage: Damage = field(default_factory=Damage)
+    tree: bool = False  # the second pass of a transform-tree skeleton: skeleton messages kept to compose
 
     def run(self, handle, size: int) -> None:
         try:
@@ -621,6 +748,9 @@ class _Scan:
         self.counts[channel_id] = self.counts.get(channel_id, 0) + 1
         stream = self.skeletons.get(channel_id) or self.joints.get(channel_id)
         if stream is not None:
+            if log_time >= _TIME_LIMIT:  # MCAP's uint64; times of the streams read are int64 ns (numpy arrays)
+                raise RetargetError(f"{stream.where} message {stream.messages}: log time {log_time} ns is 2^63 ns "
+                                    "or later (after the year 2262), beyond the int64 nanoseconds times are read as")
             stream.add(log_time, data)
 
     def add_channel(self, channel: Channel, schema: Schema | None) -> None:
@@ -642,9 +772,10 @@ class _Scan:
             decode = self._decoder(channel, schema, "skeleton")
             if decode is not None:
                 parents = _PARENTS[_encoding(channel)](schema)
+                poses = (lambda: _POSES[_encoding(channel)](schema, name)) if self.tree else None
                 self.skeletons[channel.id] = _SkeletonStream(
                     self.path, channel.topic, name, _encoding(channel), decode, parents, self.settings.min_confidence,
-                    int(round(self.settings.frame_window_ms * 1e6)),
+                    int(round(self.settings.frame_window_ms * 1e6)), poses,
                 )
         elif name in schemas.JOINT_SCHEMAS or channel.topic in (self.settings.example_topic, INTENDED_TOPIC):
             decode = self._decoder(channel, schema, "joints")
@@ -657,7 +788,7 @@ class _Scan:
         try:
             return self._schema_decoder(channel, schema, kind)
         except decoders.DecodeError as exc:
-            raise RetargetError(f"{self.path}: topic {channel.topic}: {exc}") from None
+            raise RetargetError(f"{self.path}: topic {_q(channel.topic, False)}: {clipped(str(exc), 400)}") from None
 
     def _schema_decoder(self, channel: Channel, schema: Schema | None, kind: str):
         name = _schema_name(schema)
@@ -665,7 +796,7 @@ class _Scan:
         if name not in expected:
             if channel.topic in (self.settings.skeleton_topic, self.settings.example_topic):
                 valid = ", ".join(expected)
-                raise RetargetError(f"{self.path}: topic {channel.topic} has schema {name!r}; valid: {valid}")
+                raise RetargetError(f"{self.path}: topic {_q(channel.topic, False)} has schema {_q(name)}; valid: {valid}")
             return None
         encoding = expected[name]
         if encoding == "ros2msg" and channel.message_encoding == "json":
@@ -675,12 +806,12 @@ class _Scan:
         if encoding == "json" and channel.message_encoding == protobuf.ENCODING:
             # The Foxglove SDK's default: the same schemas as protobuf, with the FileDescriptorSet in the file.
             if schema.encoding != protobuf.ENCODING:
-                self.unread.append(f"{channel.topic}: {name} in protobuf with schema encoding {schema.encoding!r} is not read")
+                self.unread.append(f"{_q(channel.topic, False)}: {_q(name, False)} in protobuf with schema encoding {schema.encoding!r} is not read")
                 return None
             return protobuf.joints(schema) if kind == "joints" else protobuf.skeleton(schema)
         if encoding == "json":
             if channel.message_encoding != "json":
-                self.unread.append(f"{channel.topic}: {name} in {channel.message_encoding!r} encoding is not read (json or protobuf only)")
+                self.unread.append(f"{_q(channel.topic, False)}: {_q(name, False)} in {_q(channel.message_encoding)} encoding is not read (json or protobuf only)")
                 return None
             if kind == "joints":
                 return decoders.json_joints
@@ -689,7 +820,7 @@ class _Scan:
             text = schema.data.decode("utf-8", "replace")
             return ros1.skeleton(name, text) if kind == "skeleton" else ros1.joints(name, text)
         if channel.message_encoding != "cdr" or schema.encoding != "ros2msg":
-            self.unread.append(f"{channel.topic}: {name} as {channel.message_encoding}/{schema.encoding} is not read (cdr/ros2msg only)")
+            self.unread.append(f"{_q(channel.topic, False)}: {_q(name, False)} as {_q(channel.message_encoding, False)}/{_q(schema.encoding, False)} is not read (cdr/ros2msg only)")
             return None
         return decoders.ros2_skeleton(schema) if kind == "skeleton" else decoders.ros2_joints(schema)
 
@@ -702,7 +833,8 @@ class _Scan:
         ]
 
     def _no_skeleton(self) -> RetargetError:
-        listing = ", ".join(f"{t.topic} ({t.schema}, {t.messages} message{'' if t.messages == 1 else 's'})" for t in self.topics()) or "none"
+        listing = _listing([f"{_q(t.topic, False)} ({_q(t.schema, False)}, {t.messages} message{'' if t.messages == 1 else 's'})"
+                            for t in self.topics()])
         cut = " (file is truncated)" if self.truncated else ""
         wanted = self.settings.skeleton_topic
         looked = f"topic {wanted!r}" if wanted else f"a {' or '.join(schemas.SKELETON_SCHEMAS)} topic"
@@ -710,7 +842,7 @@ class _Scan:
         # A topic of a skeleton schema whose messages name no tracked joint (a robot's /tf, a
         # tracker that saw nobody): say what it held, or "no skeleton stream" reads as a wrong schema.
         empty = "".join(
-            f"; {s.topic} holds no skeleton joint (frame names: {_frame_names(s)}; read: torso, neck, "
+            f"; {_q(s.topic, False)} holds no skeleton joint (frame names: {_frame_names(s)}; read: torso, neck, "
             "right_shoulder, ... in openni_tracker, Azure Kinect or MediaPipe spelling, hanging from one sensor frame)"
             for s in self.skeletons.values() if s.skeleton_frames() == 0
         )
@@ -721,11 +853,15 @@ class _Scan:
     def _skeleton(self) -> _SkeletonStream:
         frames = {id(s): s.skeleton_frames() for s in self.skeletons.values()}
         candidates = [s for s in self.skeletons.values() if frames[id(s)] > 0]
+        if not self.tree and any(s.nested for s in self.skeletons.values()) and not candidates:
+            raise _TreeNeeded()  # every joint hangs from another: a transform tree
+        if self.tree:  # static transforms are the tree's fixed links, not the skeleton stream
+            candidates = [s for s in candidates if not _is_static(s.topic)] or candidates
         if not candidates:
             raise self._no_skeleton()
         best = max(candidates, key=lambda s: frames[id(s)])
         if len(candidates) > 1:
-            listing = ", ".join(f"{s.topic} ({frames[id(s)]} frames)" for s in candidates)
+            listing = _listing([f"{_q(s.topic, False)} ({frames[id(s)]} frames)" for s in candidates])
             self.warnings.append(f"several skeleton topics ({listing}); using {best.topic}, the one with most frames")
         return best
 
@@ -744,21 +880,24 @@ class _Scan:
         skeleton = self._skeleton()
         examples_stream = self._joint_stream(self.settings.example_topic, EXAMPLES_TOPIC, "example")
         example_times = np.asarray(examples_stream.times if examples_stream is not None else [], dtype=np.int64)
+        if self.tree:
+            static = [s for s in self.skeletons.values() if s is not skeleton and _is_static(s.topic)]
+            self.warnings += skeleton.compose_tree([p for s in static for p in s.decode_poses()], [s.topic for s in static])
         times, positions, notes = skeleton.build(example_times, int(round(self.settings.example_tolerance_ms * 1e6)), self.user)
         self.warnings += notes
         if times.size == 0:
             raise self._no_skeleton()
-        self.warnings += rate_warnings(times, f"{self.path}: topic {skeleton.topic}")
+        self.warnings += rate_warnings(times, skeleton.where)
         if self.settings.example_topic and examples_stream is None:
-            listing = ", ".join(t.topic for t in self.topics())
-            raise RetargetError(f"{self.path}: example topic {self.settings.example_topic!r} not found; topics present: {listing}")
+            listing = _listing([_q(t.topic, False) for t in self.topics()])
+            raise RetargetError(f"{self.path}: example topic {_q(self.settings.example_topic)} not found; topics present: {listing}")
         examples = self._examples(examples_stream, times)
         intended_stream = self._joint_stream(None, INTENDED_TOPIC, None)
         intended, intended_names = self._intended(intended_stream, times)
         self.warnings += self.unread
         unused = [s.topic for s in self.joints.values() if s not in (examples_stream, intended_stream)]
         if unused:
-            self.warnings.append(f"joint-state topics not used as examples: {', '.join(unused)}")
+            self.warnings.append(f"joint-state topics not used as examples: {_listing([_q(t, False) for t in unused])}")
         return Session(
             source=str(self.path),
             times_ns=times,
@@ -782,7 +921,7 @@ class _Scan:
         damage = self.damage
         if not damage.any:
             return None
-        known = bool(damage.messages_lost) or damage.statistics is not None  # else: nothing says how many
+        known = bool(damage.messages_lost) or damage.statistics is not None or damage.counted  # else: nothing says how many
         messages = sum(damage.messages_lost.values()) if known else None
         frames = None
         if known:
@@ -808,7 +947,7 @@ class _Scan:
         self.warnings += notes
         bad = stream.given & ~np.isfinite(targets)  # NaN, inf or null where a position was given
         for k, j in zip(*np.nonzero(bad)):
-            self.warnings.append(f"{stream.topic} example {int(k)}: joint {names[j]} has a non-finite position "
+            self.warnings.append(f"{stream.topic} example {int(k)}: joint {_q(names[j], False)} has a non-finite position "
                                  f"({float(targets[k, j])}); left out (the example does not constrain it)")
         targets = np.where(np.isfinite(targets), targets, np.nan)
         index, ok, distance = nearest_frames(times, frame_times, int(round(self.settings.example_tolerance_ms * 1e6)))
@@ -848,6 +987,18 @@ def _encoding(channel: Channel) -> str:
         return channel.message_encoding
     return ros1.SCHEMA_ENCODING if channel.message_encoding == ros1.MESSAGE_ENCODING else "ros2msg"
 
+
+def _is_static(topic: str) -> bool:
+    """A topic of static transforms (``/tf_static``, latched: they hold at every time)."""
+    return topic.rstrip("/").endswith("tf_static")
+
+
+_POSES = {  # (schema, schema name) -> local-pose decoder, for transform trees
+    "json": lambda schema, name: decoders.json_poses(single=name == schemas.FRAME_TRANSFORM),
+    protobuf.ENCODING: lambda schema, name: protobuf.poses(schema),
+    "ros2msg": lambda schema, name: decoders.ros2_poses(schema),
+    ros1.SCHEMA_ENCODING: lambda schema, name: ros1.poses(name, schema.data.decode("utf-8", "replace")),
+}
 
 _PARENTS = {
     "json": lambda schema: decoders.json_parents,
