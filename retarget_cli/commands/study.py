@@ -15,6 +15,7 @@ import typer
 
 from .. import __version__
 from ..errors import RetargetError
+from .paths import figures_option
 from .common import XACRO_ARG
 
 KERNEL_CHOICES = ("fixed-width", "fixed-curvature", "both")
@@ -26,7 +27,7 @@ def run(
     config: str = typer.Option("herb", "--config", "-c", help="Robot config name (configs/NAME.yaml) or path; it must define priors 'natural' (NP) and 'unnatural' (UP)."),
     users: int = typer.Option(6, "--users", help="Number of simulated operators (>= 2; the paper had 6)."),
     attempts: int = typer.Option(3, "--attempts", help="Grasping attempts per operator and condition (>= 1)."),
-    seed: int = typer.Option(0, "--seed", help="Seed of the whole study: the same seed gives the same study."),
+    seed_text: str = typer.Option("0", "--seed", metavar="N", help="Seed of the whole study: the same seed gives the same study (one whole number; many: --seeds)."),
     seeds: Optional[str] = typer.Option(None, "--seeds", help="Run many studies, e.g. 0-19 or 0,3,7-9, and report distributions over them (the recording shows the first).", show_default=False),
     kernel: str = typer.Option("both", "--kernel", help="Kernel policy of the training: fixed-width, fixed-curvature or both (side by side, the same operators)."),
     width: Optional[float] = typer.Option(None, "--width", help="Fixed-width w (1/rad^2). Default: matched to the curvature, w = c / ||UP - NP offset|| (the first UP correction's fixed-curvature width).", show_default=False),
@@ -34,6 +35,7 @@ def run(
     params: Optional[Path] = typer.Option(None, "--params", help="YAML of operator and task assumptions over configs/study/default.yaml (same sections; keys left out keep the defaults).", show_default=False),
     out: Path = typer.Option(Path("study.rrd"), "--out", "-o", help="Recording to write (.rrd): every user's training paths and examples, reaches, condition results."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON document on stdout instead of the tables (progress and notes go to stderr)."),
+    figures: Optional[Path] = figures_option("success and time per condition with intervals (fig 6), of the first seed"),
     xacro_arg: Optional[List[str]] = XACRO_ARG,
 ) -> None:
     """Simulate operators training NP and UP, then grasping a bottle on a table in four conditions.
@@ -49,15 +51,14 @@ def run(
     from ..console import config_label, console, emit_json
     from ..robot import load_robot
     from ..study_config import load_study_parameters
-    from .paths import check_input, check_output
+    from .paths import check_input, check_output, make_folder
 
     kernels = _kernels(kernel)
     if users < 2:
         raise RetargetError(f"--users must be at least 2 for the statistics (got {users})")
     if attempts < 1:
         raise RetargetError(f"--attempts must be at least 1 (got {attempts})")
-    if seed < 0:  # numpy's SeedSequence takes only non-negative seeds
-        raise RetargetError(f"--seed must be a whole number >= 0, got {seed}")
+    seed = _one_seed(seed_text)
     seed_list = parse_seeds(seeds) if seeds is not None else (seed,)
     for option, value in (("--width", width), ("--curvature", curvature)):
         if value is not None and not (np.isfinite(value) and value > 0):
@@ -65,6 +66,8 @@ def run(
     if params is not None:
         check_input(params, "study parameter file", "--params")
     check_output(out, "--out", "study.rrd")  # checked before minutes of simulation, not after
+    if figures is not None:
+        make_folder(figures, "--figures")
     study_params = load_study_parameters(params)
     if width is not None or curvature is not None:
         from dataclasses import replace
@@ -104,6 +107,10 @@ def run(
         "source_log": None,
     }
     _write_recording(out, data, first, kin, robot_config, tables, sim, provenance)
+    if figures is not None:  # matplotlib is imported only when figures are asked for
+        from .. import viz_figures
+
+        viz_figures.write_study_figures(figures, sim.to_json(data, first))
     if json_out:
         payload = sim.to_json(data, first)
         if summaries is not None:
@@ -115,6 +122,20 @@ def run(
                 f"kernels {', '.join(kernels)} (w = {data.width:.3g}, c = {data.curvature:.3g}; {data.kernel_rule}), "
                 + (f"seeds {_seed_text(seed_list)}" if len(seed_list) > 1 else f"seed {seed_list[0]}")
                 + f": {elapsed:.1f} s; recording {out}")
+
+
+def _one_seed(text: str) -> int:
+    """``--seed``: one whole number >= 0 (numpy's SeedSequence takes no negative seeds); a range or a
+    list is what ``--seeds`` takes, and the error says so."""
+    try:
+        value = int(text.strip())
+    except ValueError:
+        value = None
+    if value is None or value < 0:
+        many = "-" in text.strip()[1:] or "," in text
+        hint = f"; to run many studies use --seeds {text.strip()}" if many else ""
+        raise RetargetError(f"--seed must be a whole number >= 0, got {text!r}{hint}")
+    return value
 
 
 def parse_seeds(text: str) -> tuple[int, ...]:
@@ -211,8 +232,10 @@ def _print(title: str, columns: list[str], rows: list[list[Any]], json_mode: boo
     from ..console import print_table
 
     # Titles hold "[min, max]" and "[Wilson 95%]": escaped, or rich reads them as markup and drops them.
+    # A row is named by its kernel and its condition (effect, reference): both repeat in every piece.
+    keys = 2 if len(columns) > 2 and columns[0] == "kernel" and columns[1] in ("condition", "effect", "vs") else 1
     print_table(escape(title), [escape(c) for c in columns], [[escape(v) if isinstance(v, str) else v for v in row]
-                                                              for row in rows], json_mode=json_mode)
+                                                              for row in rows], json_mode=json_mode, keys=keys)
 
 
 def _pct(value: float) -> str:
@@ -260,7 +283,7 @@ def _tables(data, analyses) -> list[tuple[str, list[str], list[list[Any]]]]:
             rows.append([a.kernel, c, _interval(a.success[c], 100.0), _interval(a.time_s[c])]
                         + [_pct(o.get(name, float("nan"))) for name in sim.OUTCOMES[1:]])
     tables.append(("Conditions: success % of attempts [Wilson 95%], time of successful grasps (s) [t 95%], failures % of attempts",
-                   ["kernel", "condition", "success %", "time s"] + [f"{name} %" for name in sim.OUTCOMES[1:]], rows))
+                   ["kernel", "condition", "success %", "time (s)"] + [f"{name} %" for name in sim.OUTCOMES[1:]], rows))
 
     rows = []
     for a in analyses:
@@ -295,7 +318,7 @@ def _tables(data, analyses) -> list[tuple[str, list[str], list[list[Any]]]]:
     tables.append((f"Kernel policies side by side (w = {data.width:.3g} 1/rad^2, c = {data.curvature:.3g} rad/rad^2: "
                    f"{data.kernel_rule})",
                    ["kernel", "UP examples mean (range)", "NP examples mean (range)", "UP stop reasons",
-                    "UP unfocused corr. rad", "UP trained success %", "NP trained success %"], rows))
+                    "UP unfocused corr. (rad)", "UP trained success %", "NP trained success %"], rows))
 
     paper = sim.PAPER
     rows = [["users x attempts", f"{paper['users']} x {paper['attempts']}",

@@ -18,6 +18,7 @@ import typer
 from .. import __version__
 from ..errors import RetargetError
 from .common import SWEEP_STRICT_HELP, strict_option
+from .paths import figures_option
 
 EPILOG = (
     "CORPUS: session files, folders (searched for every format the reader reads) and glob patterns. "
@@ -55,6 +56,7 @@ def run(
         None, "--rrd", help="Also write the corpus view: per-session points on the error-vs-curvature plane, "
         "each family's front, the distribution per method.", show_default=False),
     strict: bool = strict_option(SWEEP_STRICT_HELP),
+    figures: Optional[Path] = figures_option("a box plot per method of the ranking error across sessions"),
 ) -> None:
     """Run compare-kernels over a corpus of sessions as Dask tasks; write one Parquet table."""
     from .. import sweep
@@ -63,6 +65,8 @@ def run(
 
     check_output(out, "--out", "results.parquet")
     check_output(rrd, "--rrd", "sweep.rrd")
+    if figures is not None:
+        make_folder(figures, "--figures")
     if workers is not None and workers < 1:
         raise RetargetError(f"--workers must be a whole number >= 1, got {workers}")
     sessions = sweep.find_sessions(corpus)
@@ -89,6 +93,10 @@ def run(
         from ..viz_sweep import write_sweep
 
         write_sweep(rrd, result.rows, summary, provenance)
+    if figures is not None:  # matplotlib is imported only when figures are asked for
+        from .. import viz_figures
+
+        viz_figures.write_sweep_figures(figures, result.rows, summary)
     counts = {"sessions": result.sessions, "extracted": result.extracted, "extract_reused": result.extract_reused,
               "cells": result.cells, "cells_reused": result.cells_reused, "error_rows": result.errors,
               "rows": len(result.rows), "seconds": round(result.seconds, 3)}
@@ -115,9 +123,10 @@ def _print_summary(summary: dict[str, Any], rows: list[dict[str, Any]]) -> None:
     def cell(stats: dict[str, Any]) -> str:
         if stats["median"] is None:
             return "-"
-        return f"{stats['median']:.3g} [{stats['q25']:.3g}, {stats['q75']:.3g}]"
+        return f"{stats['median']:.3g} [{stats['q25']:.3g}, {stats['q75']:.3g}] n={stats['n']}"
 
-    print_table(f"sweep: per method across sessions, median [IQR]; ranking error {summary['error_metric']}",
+    print_table(f"sweep: per method across sessions, median [IQR] n=sessions measured (medians over few sessions "
+                f"are rough); ranking error {summary['error_metric']}",
                 ("method", "sessions") + SUMMARY_METRICS,
                 [(m["method"], m["sessions"], *(cell(m["metrics"][k]) for k in SUMMARY_METRICS))
                  for m in summary["methods"]])
@@ -137,7 +146,7 @@ def _print_summary(summary: dict[str, Any], rows: list[dict[str, Any]]) -> None:
                      "sign p", "Wilcoxon p"),
                     [(t["method"], t["reference"], t["n"], _number(t["median_difference"]), interval(t),
                       t["method_better"], t["reference_better"], _number(t["sign_test_p"]), _number(t["wilcoxon_p"]))
-                     for t in summary["paired_tests"]])
+                     for t in summary["paired_tests"]], keys=2)
     errors = _errors(rows)
     for e in errors[:10]:
         stdout.print(f"error row: {e['error']}", markup=False)
