@@ -3,7 +3,8 @@
 Each bug is one exact text replacement in one file (``find`` must occur exactly once, else the bug is
 reported as ``stale``: the code moved and the bug must be rewritten, never silently skipped). For each
 bug the tracked tree is copied into a scratch folder beside the checkout (so ``../shared`` is found
-through a link, as the suite expects), the replacement applied, and ``python -m pytest -x`` run there;
+through a link, as the suite expects), the replacement applied, and ``python -m pytest -x`` run there
+(without ``tests/test_readme_numbers.py``, which checks the README's numbers for drift, not correctness);
 the bug is ``killed`` when the suite fails, ``survived`` when it passes. The report
 (``benchmarks/bug_report.md``) gives the kill rate of each half of ``benchmarks/bugs/split.yaml``: the
 ``trained`` half (tests were written against it) and the ``held_back`` half (the measurement).
@@ -84,7 +85,10 @@ def run_one(bug: dict, timeout_s: float, workers: str) -> dict:
         env = {**os.environ, "PYTHONPATH": str(tree), "CI": "true"}
         start = time.monotonic()
         try:
-            done = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-n", workers],
+            # test_readme_numbers checks that the README's generated numbers match the code: drift, not
+            # correctness, so a bug it alone catches is not counted as killed
+            done = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-n", workers,
+                                   "--ignore", "tests/test_readme_numbers.py"],
                                   cwd=tree, env=env, capture_output=True, text=True, timeout=timeout_s)
         except subprocess.TimeoutExpired:
             return {"id": bug["id"], "verdict": "killed (timeout)", "seconds": timeout_s, "first_failure": "timeout"}
