@@ -144,8 +144,17 @@ def main(argv: list[str] | None = None) -> None:
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+        _forget_command_xacro_args()
     if isinstance(code, int) and code != 0:
         sys.exit(code)
+
+
+def _forget_command_xacro_args() -> None:
+    """``--xacro-arg`` values live in ``config`` for the command that gave them (its option callback sets
+    them); an in-process caller (tests, a notebook) must not see them in the next command or config."""
+    from .config import use_command_xacro_args
+
+    use_command_xacro_args(None)
 
 
 def _exit_on_sigterm() -> object | None:
