@@ -27,8 +27,8 @@ API (stable; ``retarget sweep`` and the oracle tests build on it; all pure numpy
   -> ``list[MethodSpec]``: compare-kernels' default methods for that session: the prior, the width
   and curvature sweeps (``sweep_grids``: log grids spanning the session's correction sizes, each
   with the reference ``width``/``curvature``), the matched rivals of the reference curvature
-  (``matched_rivals``: same achieved curvature, same peak offset acceleration, ``c/|a_1|``; their
-  ``MethodSpec.role`` says which), the global offset and batch ridge.
+  (``rivals_at``: ``matched_rivals`` on the filtered input: same achieved curvature, same filtered peak
+  offset acceleration, ``c/|a_1|``; their ``MethodSpec.role`` says which), the global offset and batch ridge.
 - ``evaluate_methods(problem, specs)`` -> ``list[dict]``: per method ``MethodMetrics.as_dict()``:
   label, kind, width, curvature, role and the metrics of ``METRIC_DEFINITIONS`` as plain floats/ints
   (None where not measurable; JSON-able). Methods are independent: any block of specs may be
@@ -44,6 +44,7 @@ API (stable; ``retarget sweep`` and the oracle tests build on it; all pure numpy
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 from dataclasses import dataclass, field
@@ -80,6 +81,15 @@ METRIC_DEFINITIONS: dict[str, str] = {
     "the joint limits, over runs of consecutive valid frames (rad/s^2)",
     "peak_offset_acceleration": "the same for o(x(t)) alone: the part of the acceleration the method adds "
     "to the prior's (rad/s^2)",
+    "peak_acceleration_filtered": "peak_acceleration with the operator's arm angles first smoothed by the "
+    "acceleration filter (ACCELERATION_FILTER: Savitzky-Golay, 9 frames, order 2, per run of defined frames): "
+    "the robot's acceleration without the tracker's frame-to-frame noise (rad/s^2)",
+    "p99_acceleration_filtered": "99th percentile over frames of the largest |d2q/dt2| of any joint, on the "
+    "filtered input (rad/s^2)",
+    "peak_offset_acceleration_filtered": "peak_offset_acceleration on the filtered input: what the matched-"
+    "acceleration rival is matched on (rad/s^2)",
+    "p99_offset_acceleration_filtered": "99th percentile over frames of the offset's acceleration on the filtered "
+    "input (rad/s^2)",
     "reach": "per example, the distance at which its kernel falls to 10% of its peak, "
     "sigma*sqrt(2 ln 10) with sigma = 1/sqrt(w) (rad); 'inf' for the global offset",
     "clamped_frames": "visited frames where f(x) leaves the joint limits in at least one joint",
@@ -308,6 +318,53 @@ def peak_acceleration(Q: np.ndarray, times_ns: np.ndarray) -> float:
     return float(np.max(np.abs(accel[ok]))) if ok.any() else 0.0
 
 
+#: The filter the ``*_filtered`` acceleration metrics apply to the operator's arm angles first: a tracker's
+#: frame-to-frame noise, differentiated twice at 30 Hz, dominates a raw peak (it is not the kernel's doing).
+#: Savitzky-Golay (scipy.signal.savgol_filter) keeps a quadratic in time exactly, so a smooth motion's
+#: acceleration is unchanged while white noise's is cut by a factor of ~30 at this window.
+SMOOTHING_WINDOW = 9
+SMOOTHING_ORDER = 2
+ACCELERATION_FILTER = (f"Savitzky-Golay (scipy.signal.savgol_filter, window {SMOOTHING_WINDOW} frames, order "
+                       f"{SMOOTHING_ORDER}, mode 'interp') on each run of consecutive defined frames, as if evenly "
+                       f"spaced; runs shorter than {SMOOTHING_WINDOW} frames are left out")
+#: The percentile the ``p99_*`` metrics take over frames.
+ACCELERATION_PERCENTILE = 99.0
+
+
+def smoothed_angles(frames_x: np.ndarray, window: int = SMOOTHING_WINDOW, order: int = SMOOTHING_ORDER) -> np.ndarray:
+    """``(F, d)`` the rows of ``frames_x`` smoothed by ``ACCELERATION_FILTER``; NaN rows (gaps) stay NaN,
+    and so do runs of defined rows shorter than ``window`` (too short to fit)."""
+    from scipy.signal import savgol_filter
+
+    from .replay import runs
+
+    X = np.asarray(frames_x, dtype=float)
+    out = np.full_like(X, np.nan)
+    starts, stops = runs(np.isfinite(X).all(axis=1))
+    for start, stop in zip(starts, stops):  # one call per tracker run, not per frame
+        if stop - start >= window:
+            out[start:stop] = savgol_filter(X[start:stop], window, order, axis=0, mode="interp")
+    return out
+
+
+def acceleration_profile(Q: np.ndarray, times_ns: np.ndarray) -> np.ndarray:
+    """``(K,)`` per frame with both neighbours defined, the largest |d2q/dt2| over joints (rad/s^2)."""
+    if Q.shape[0] < 3:
+        return np.zeros(0)
+    _, accel = joint_rates(Q, times_ns)
+    ok = np.isfinite(accel).all(axis=1)
+    return np.abs(accel[ok]).max(axis=1) if ok.any() else np.zeros(0)
+
+
+def peak_and_percentile(Q: np.ndarray, times_ns: np.ndarray,
+                        percentile: float = ACCELERATION_PERCENTILE) -> tuple[float, float]:
+    """The peak and the ``percentile`` over frames of ``acceleration_profile`` (0, 0 when none is defined)."""
+    profile = acceleration_profile(Q, times_ns)
+    if profile.size == 0:
+        return 0.0, 0.0
+    return float(profile.max()), float(np.percentile(profile, percentile))
+
+
 def clamped_frames(Q: np.ndarray, limits: np.ndarray) -> int:
     """Defined frames where at least one joint is outside ``limits`` (n, 2) [lower, upper]."""
     ok = np.isfinite(Q).all(axis=1)
@@ -437,6 +494,11 @@ class MethodMetrics:
     clamped_frames: int
     examples_needed: int | None
     role: str = ""  # "" or one of RIVAL_ROLES
+    # On the input smoothed by ACCELERATION_FILTER (None where not measured):
+    peak_acceleration_filtered: float | None = None
+    p99_acceleration_filtered: float | None = None
+    peak_offset_acceleration_filtered: float | None = None
+    p99_offset_acceleration_filtered: float | None = None
 
     def as_dict(self) -> dict[str, Any]:
         data = dict(self.__dict__)
@@ -463,6 +525,9 @@ class ComparisonResult:
     headline: dict[str, str] = field(default_factory=dict)  # role -> label (see compare_session)
     fronts: list["Dominance"] = field(default_factory=list)  # one per FRONT_PLANES
     summary: str = ""
+    extension: tuple["GridEnd", ...] = ()  # the grids' four ends after plateau_grids
+    curve: "MatchedCurve | None" = None  # the matched curve over the curvature sweep
+    sensitivity: tuple["MatchedCurve", ...] = ()  # the same curve at other learning rates / regularisations
 
 
 def offset_targets(problem: ComparisonInput) -> np.ndarray:
@@ -484,6 +549,8 @@ def compare_methods(problem: ComparisonInput, specs: Sequence[MethodSpec],
         far_distance = far_threshold(problem.frames_x, problem.example_x)
     far = far_grid(problem.frames_x, problem.example_x, problem.grid_steps, far_distance)
     prior_q = problem.prior.predict(problem.frames_x)
+    smooth_x = smoothed_angles(problem.frames_x)
+    smooth_prior_q = problem.prior.predict(smooth_x)
     trained, metrics, trajectories = [], [], {}
     prior_visited = mean_error(prior_q, problem.intended) if problem.intended is not None else None
     for spec in progress(specs) if progress else specs:
@@ -493,8 +560,20 @@ def compare_methods(problem: ComparisonInput, specs: Sequence[MethodSpec],
         clamped = np.clip(q, problem.limits[:, 0], problem.limits[:, 1])
         trajectories[spec.label] = clamped
         trained.append(method)
-        metrics.append(_measure(problem, method, y, q, clamped, offset, far, prior_q, prior_visited))
+        measured = _measure(problem, method, y, q, clamped, offset, far, prior_q, prior_visited)
+        metrics.append(dataclasses.replace(measured, **_filtered_accelerations(
+            problem, method.final.predict(smooth_x), smooth_prior_q)))
     return ComparisonResult(problem, trained, metrics, y, far, far_distance, trajectories)
+
+
+def _filtered_accelerations(problem: ComparisonInput, smooth_offset: np.ndarray,
+                            smooth_prior_q: np.ndarray) -> dict[str, float]:
+    """The ``*_filtered`` metrics of one method from its offset on the smoothed input."""
+    commanded = np.clip(smooth_prior_q + smooth_offset, problem.limits[:, 0], problem.limits[:, 1])
+    peak, p99 = peak_and_percentile(commanded, problem.times_ns)
+    offset_peak, offset_p99 = peak_and_percentile(smooth_offset, problem.times_ns)
+    return {"peak_acceleration_filtered": peak, "p99_acceleration_filtered": p99,
+            "peak_offset_acceleration_filtered": offset_peak, "p99_offset_acceleration_filtered": offset_p99}
 
 
 def _measure(problem: ComparisonInput, method: TrainedMethod, y: np.ndarray, q: np.ndarray,
@@ -546,8 +625,8 @@ def _finite_median(values: Sequence[float]) -> float | None:
 #: The two kernel families whose fronts are compared.
 FAMILIES = ("fixed-width", "fixed-curvature")
 #: The planes of the Pareto fronts: (y metric, x metric), both minimised.
-FRONT_PLANES = (("visited_error", "max_curvature"), ("visited_error", "peak_offset_acceleration"),
-                ("far_change", "max_curvature"), ("far_change", "peak_offset_acceleration"))
+FRONT_PLANES = (("visited_error", "max_curvature"), ("visited_error", "peak_offset_acceleration_filtered"),
+                ("far_change", "max_curvature"), ("far_change", "peak_offset_acceleration_filtered"))
 #: How far the default grids reach beyond the widths the session's corrections need (a factor).
 GRID_MARGIN = 8.0
 #: The matched rivals are solved to this relative tolerance on the matched metric (the contract is 2 %).
@@ -783,7 +862,7 @@ def session_methods(problem: "ComparisonInput", width: float, curvature: float,
     Evaluate them with ``evaluate_methods`` (per-method dicts) or ``compare_session`` (with fronts).
     """
     grid = sweep_grids(correction_sizes_of(problem), width, curvature, problem.settings.max_width, widths, curvatures)
-    rivals = rivals if rivals is not None else matched_rivals(problem, curvature)
+    rivals = rivals if rivals is not None else rivals_at(problem, curvature)
     w_list = sorted(dict.fromkeys([*grid.widths, float(width)]))
     c_list = sorted(dict.fromkeys([*grid.curvatures, float(curvature)]))
     specs = [MethodSpec("prior")]
@@ -922,28 +1001,367 @@ def dominance(metrics: Sequence["MethodMetrics"], y: str, x: str, budgets: int =
                      float(np.mean(gap > 0)), float(np.mean(gap < 0)))
 
 
+# ----------------------------------------------------------------------------- grids to their plateaus
+
+#: A family's sweep has reached its plateau at an end when one more grid step changes its error
+#: (visited error, else far change) by at most this (rad): beyond it the family has nothing new to show.
+PLATEAU_TOLERANCE = 1.0e-3
+#: Grid steps added at most per end before the plateau is declared not reached (reported as such).
+MAX_EXTENSIONS = 12
+#: Smallest width or curvature a grid is extended to (below it every kernel is flat over the workspace).
+MIN_GRID_VALUE = 1.0e-4
+
+
+@dataclass(frozen=True)
+class GridEnd:
+    """One end of one family's grid after ``plateau_grids``: the value there, whether the family's
+    error changed by at most ``PLATEAU_TOLERANCE`` over the last step (``plateau``; None: fewer than
+    two points), that change (rad), the steps added and why extension stopped."""
+
+    family: str
+    end: str  # "low" or "high" (of w or c)
+    value: float
+    plateau: bool | None
+    change: float | None
+    added: int
+    stopped: str  # "plateau", "limit" (max_width / MIN_GRID_VALUE), "steps" (MAX_EXTENSIONS), "given", "single"
+
+    def as_dict(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+
+def _error_metric(problem: "ComparisonInput") -> str:
+    return "visited_error" if problem.intended is not None else "far_change"
+
+
+class _ErrorOf:
+    """The plateau metric of one method trained on all examples (cached by spec): visited error, else
+    far change. One training and one prediction over the frames each, no leave-one-out."""
+
+    def __init__(self, problem: "ComparisonInput") -> None:
+        self.problem, self.y = problem, offset_targets(problem)
+        self.prior_q = problem.prior.predict(problem.frames_x)
+        distance = problem.far_distance if problem.far_distance is not None else far_threshold(
+            problem.frames_x, problem.example_x)
+        self.far = far_grid(problem.frames_x, problem.example_x, problem.grid_steps, distance)
+        self.cache: dict[MethodSpec, float] = {}
+
+    def __call__(self, spec: MethodSpec) -> float:
+        if spec not in self.cache:
+            p = self.problem
+            offset = train_method(spec, p.example_x, self.y, p.settings, snapshots=False).final.predict(p.frames_x)
+            if p.intended is not None:
+                value = mean_error(self.prior_q + offset, p.intended)
+            else:
+                value = mean_error(offset[self.far], np.zeros_like(offset[self.far])) if self.far.size else None
+            self.cache[spec] = math.nan if value is None else float(value)
+        return self.cache[spec]
+
+
+def _extend_end(values: list[float], low: bool, error: Callable[[float], float], ceiling: float,
+                extend: bool, family: str) -> GridEnd:
+    """Grow ``values`` (ascending) at one end by its end step until the error's last step is flat."""
+    end = "low" if low else "high"
+    added = 0
+    while True:
+        if len(values) < 2:
+            return GridEnd(family, end, values[0] if values else math.nan, None, None, added, "single")
+        a, b = (values[0], values[1]) if low else (values[-1], values[-2])
+        change = abs(error(a) - error(b))
+        if change <= PLATEAU_TOLERANCE:
+            return GridEnd(family, end, a, True, change, added, "plateau")
+        if not extend:
+            return GridEnd(family, end, a, False, change, added, "given")
+        if added >= MAX_EXTENSIONS:
+            return GridEnd(family, end, a, False, change, added, "steps")
+        nxt = a * (a / b)
+        if not (MIN_GRID_VALUE <= nxt <= ceiling):
+            return GridEnd(family, end, a, False, change, added, "limit")
+        values.insert(0, nxt) if low else values.append(nxt)
+        added += 1
+
+
+def plateau_grids(problem: "ComparisonInput", grid: SweepGrid, extend_widths: bool = True,
+                  extend_curvatures: bool = True) -> tuple[SweepGrid, tuple[GridEnd, ...]]:
+    """``grid`` with each family's sweep extended by its own end step at each end until one more step
+    changes that family's error by at most ``PLATEAU_TOLERANCE`` rad (at most ``MAX_EXTENSIONS`` steps,
+    widths up to ``max_width``, nothing below ``MIN_GRID_VALUE``); a family not to extend (its values
+    were given) is only checked. Returns the grid and the four ends (``GridEnd``), as reported."""
+    error = _ErrorOf(problem)
+    widths, curvatures = list(grid.widths), list(grid.curvatures)
+    ends = []
+    for family, values, extend, ceiling, spec in (
+            ("fixed-width", widths, extend_widths, problem.settings.max_width,
+             lambda v: MethodSpec("fixed-width", width=v)),
+            ("fixed-curvature", curvatures, extend_curvatures, math.inf,
+             lambda v: MethodSpec("fixed-curvature", curvature=v))):
+        for low in (True, False):
+            ends.append(_extend_end(values, low, lambda v, spec=spec: error(spec(v)), ceiling, extend, family))
+    extended = SweepGrid(tuple(widths), tuple(curvatures), grid.correction_sizes, grid.reference_width,
+                         grid.reference_curvature)
+    return extended, tuple(ends)
+
+
+# ----------------------------------------------------------------------------- the matched curve
+
+#: Bootstrap resamples of the examples behind every interval of the matched curve, and its level.
+BOOTSTRAP_RESAMPLES = 200
+CONFIDENCE = 0.95
+#: What a point of the matched curve says (its interval of the error difference against zero).
+VERDICTS = ("fixed curvature lower", "fixed width lower", "no difference shown", "no matched width")
+#: The rivals the curve is drawn for: the width matched on achieved curvature, and on the filtered
+#: peak offset acceleration.
+CURVE_ROLES = ("matched-curvature", "matched-acceleration")
+
+
+def filtered_problem(problem: "ComparisonInput") -> "ComparisonInput":
+    """The problem with its operator angles smoothed by ``ACCELERATION_FILTER`` (what the acceleration
+    match is computed on: the matched-acceleration rival meets the *filtered* peak offset acceleration)."""
+    return dataclasses.replace(problem, frames_x=smoothed_angles(problem.frames_x))
+
+
+def rivals_at(problem: "ComparisonInput", curvature: float, smooth: "ComparisonInput | None" = None) -> Rivals:
+    """``matched_rivals`` of ``curvature`` on the filtered input, so the acceleration it matches is
+    ``peak_offset_acceleration_filtered`` (achieved curvature and c/|a_1| do not depend on the frames)."""
+    rivals = matched_rivals(smooth if smooth is not None else filtered_problem(problem), curvature)
+    acceleration = dataclasses.replace(rivals.matched_acceleration, metric="peak_offset_acceleration_filtered")
+    return dataclasses.replace(rivals, matched_acceleration=acceleration)
+
+
+@dataclass(frozen=True)
+class CurvePoint:
+    """One curvature ``c`` of the matched curve against one rival (``role``): fixed curvature ``c``'s
+    achieved curvature (rad/rad^2) and filtered peak offset acceleration (rad/s^2), the matched width
+    (None: none found) and what it achieved of the matched metric, both methods' error (``metric``, rad)
+    on all examples, ``difference`` = fixed curvature's - the width's (< 0: fixed curvature lower), its
+    bootstrap interval ``[low, high]`` and the verdict (``VERDICTS``)."""
+
+    role: str
+    curvature: float
+    achieved_curvature: float
+    filtered_acceleration: float
+    width: float | None
+    matched_value: float | None
+    error_curvature: float | None
+    error_width: float | None
+    difference: float | None
+    low: float | None
+    high: float | None
+    verdict: str
+
+    def as_dict(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+
+@dataclass(frozen=True)
+class Band:
+    """Consecutive curvatures of the grid (``low``..``high``, rad/rad^2) with one verdict against one
+    rival; ``difference`` and ``interval``: the range of the points' differences and of their intervals."""
+
+    role: str
+    low: float
+    high: float
+    verdict: str
+    points: int
+    difference: tuple[float, float] | None
+    interval: tuple[float, float] | None
+
+    def as_dict(self) -> dict[str, Any]:
+        return {**self.__dict__, "difference": list(self.difference) if self.difference else None,
+                "interval": list(self.interval) if self.interval else None}
+
+
+@dataclass(frozen=True)
+class MatchedCurve:
+    """For every curvature of the sweep, fixed curvature ``c`` against the fixed widths matched to it
+    (``CURVE_ROLES``), with intervals by bootstrap over the session's examples and verdicts per band."""
+
+    metric: str
+    resamples: int
+    seed: int
+    confidence: float
+    learning_rate: float
+    regularization: float
+    points: tuple[CurvePoint, ...]
+
+    def of(self, role: str) -> tuple[CurvePoint, ...]:
+        return tuple(p for p in self.points if p.role == role)
+
+    def bands(self, role: str) -> tuple[Band, ...]:
+        return curve_bands(self.of(role))
+
+    def verdict_at(self, role: str, curvature: float) -> str | None:
+        return next((p.verdict for p in self.of(role) if p.curvature == curvature), None)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"metric": self.metric, "difference": "fixed curvature c minus the matched fixed width (rad)",
+                "interval": f"{self.confidence:.0%} BCa bootstrap (scipy.stats.bootstrap) over the examples "
+                f"({self.resamples} resamples, seed {self.seed}; each resample in session order, the matched widths "
+                "held fixed)",
+                "resamples": self.resamples, "seed": self.seed, "confidence": self.confidence,
+                "learning_rate": self.learning_rate, "regularization": self.regularization,
+                "points": [p.as_dict() for p in self.points],
+                "bands": {role: [b.as_dict() for b in self.bands(role)] for role in CURVE_ROLES}}
+
+
+def curve_bands(points: Sequence[CurvePoint]) -> tuple[Band, ...]:
+    """The maximal runs of consecutive points (ascending c) with the same verdict."""
+    ordered = sorted(points, key=lambda p: p.curvature)
+    bands: list[Band] = []
+    start = 0
+    for i in range(1, len(ordered) + 1):
+        if i < len(ordered) and ordered[i].verdict == ordered[start].verdict:
+            continue
+        run = ordered[start:i]
+        diffs = [p.difference for p in run if p.difference is not None]
+        lows = [p.low for p in run if p.low is not None]
+        highs = [p.high for p in run if p.high is not None]
+        bands.append(Band(run[0].role, run[0].curvature, run[-1].curvature, run[0].verdict, len(run),
+                          (min(diffs), max(diffs)) if diffs else None,
+                          (min(lows), max(highs)) if lows and highs else None))
+        start = i
+    return tuple(bands)
+
+
+def _verdict(low: float | None, high: float | None) -> str:
+    if low is None or high is None:
+        return VERDICTS[2]
+    if high < 0:
+        return VERDICTS[0]
+    if low > 0:
+        return VERDICTS[1]
+    return VERDICTS[2]
+
+
+class _VisitedError:
+    """``visited_error`` of an offset, as ``mean_error(prior + o, intended)`` computes it, with the rows
+    and joints it counts chosen once (the matched curve asks it ~10^4 times per session)."""
+
+    def __init__(self, problem: "ComparisonInput") -> None:
+        intended = np.asarray(problem.intended, dtype=float)
+        self.joints = np.isfinite(intended).any(axis=0)
+        prior_q = problem.prior.predict(problem.frames_x)
+        rows = (np.isfinite(prior_q[:, self.joints]).all(axis=1) & np.isfinite(problem.frames_x).all(axis=1)
+                & np.isfinite(intended[:, self.joints]).all(axis=1))
+        self.x = problem.frames_x[rows]
+        self.gap = prior_q[rows][:, self.joints] - intended[rows][:, self.joints]
+
+    def __call__(self, offset: Mapping) -> float:
+        if self.x.shape[0] == 0 or not self.joints.any():
+            return math.nan
+        return float(np.linalg.norm(self.gap + offset.predict(self.x)[:, self.joints], axis=1).mean())
+
+
+def matched_curve(problem: "ComparisonInput", curvatures: Sequence[float], resamples: int = BOOTSTRAP_RESAMPLES,
+                  seed: int = 0, confidence: float = CONFIDENCE,
+                  rivals: dict[float, Rivals] | None = None) -> MatchedCurve | None:
+    """The matched curve over ``curvatures`` (None without an intended mapping: no error to compare).
+
+    Per ``c``: its rivals (``rivals_at``; given ones reused, then held fixed), the difference of visited
+    errors (fixed curvature ``c`` minus each matched width) trained on all examples, and its BCa
+    interval at ``confidence`` by ``scipy.stats.bootstrap`` over the examples (``resamples`` resamples
+    of the example indices, each trained in session order; the generator seeded with ``seed`` afresh
+    for every ``c``, so every curvature of every grid sees the same resamples and adding grid points
+    never moves another point's interval). A family is lower only where the interval excludes zero.
+    """
+    if problem.intended is None:
+        return None
+    y = offset_targets(problem)
+    visited = _VisitedError(problem)
+    smooth = filtered_problem(problem)
+    E = problem.example_x.shape[0]
+
+    def error(spec: MethodSpec | None, rows: np.ndarray) -> float:
+        if spec is None:
+            return math.nan
+        rows = np.sort(rows)
+        return visited(train_method(spec, problem.example_x[rows], y[rows], problem.settings, snapshots=False).final)
+
+    points = []
+    for c in sorted(dict.fromkeys(float(c) for c in curvatures)):
+        found = (rivals or {}).get(c) or rivals_at(problem, c, smooth)
+        matches = (found.matched_curvature, found.matched_acceleration)
+        specs = [MethodSpec("fixed-curvature", curvature=c)] + [
+            None if m.width is None else MethodSpec("fixed-width", width=m.width) for m in matches]
+
+        def statistic(rows: np.ndarray) -> np.ndarray:
+            reference = error(specs[0], rows)
+            return np.array([reference - error(spec, rows) for spec in specs[1:]])
+
+        full = np.arange(E)
+        reference, estimate = error(specs[0], full), statistic(full)
+        low, high = _bca_interval(statistic, E, resamples, seed, confidence)
+        for k, (role, match) in enumerate(zip(CURVE_ROLES, matches)):
+            common = dict(role=role, curvature=c, achieved_curvature=found.reference_curvature,
+                          filtered_acceleration=found.reference_acceleration, error_curvature=float(reference))
+            if match.width is None:
+                points.append(CurvePoint(**common, width=None, matched_value=None, error_width=None, difference=None,
+                                         low=None, high=None, verdict=VERDICTS[3]))
+                continue
+            lo, hi = (None, None) if low is None else (float(low[k]), float(high[k]))
+            points.append(CurvePoint(**common, width=match.width, matched_value=match.achieved,
+                                     error_width=float(reference - estimate[k]), difference=float(estimate[k]),
+                                     low=lo, high=hi, verdict=_verdict(lo, hi)))
+    return MatchedCurve("visited_error", int(resamples), int(seed), float(confidence),
+                        float(problem.settings.learning_rate), float(problem.settings.regularization), tuple(points))
+
+
+def _bca_interval(statistic: Callable[[np.ndarray], np.ndarray], n: int, resamples: int, seed: int,
+                  confidence: float) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """``scipy.stats.bootstrap`` BCa interval of a vector ``statistic`` of example indices ``0..n-1``.
+
+    Where BCa is undefined (every resample gives the same value, so no spread to correct) the percentile
+    interval of the resamples stands in (then [v, v]: no difference shown). None with fewer than 2 examples.
+    """
+    if n < 2:
+        return None, None
+    import warnings
+
+    from scipy.stats import bootstrap
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # DegenerateDataWarning / RuntimeWarning: handled just below
+        found = bootstrap((np.arange(n),), statistic, n_resamples=resamples, vectorized=False, method="BCa",
+                          confidence_level=confidence, random_state=np.random.default_rng(seed))
+        tail = 100.0 * (1.0 - confidence) / 2.0
+        spread = np.nanpercentile(found.bootstrap_distribution, [tail, 100.0 - tail], axis=-1)
+    low = np.where(np.isfinite(found.confidence_interval.low), found.confidence_interval.low, spread[0])
+    high = np.where(np.isfinite(found.confidence_interval.high), found.confidence_interval.high, spread[1])
+    return low, high
+
+
+
 #: Roles of the headline rows, in table order (``ComparisonResult.headline``: role -> label).
 HEADLINE_ROLES = ("prior", "fixed-curvature", "matched-curvature", "matched-acceleration", "first-kernel",
                   "fixed-width", "global-offset", "batch-ridge")
 FAMILY_WORDS = {"fixed-width": "fixed width", "fixed-curvature": "fixed curvature"}
 METRIC_WORDS = {"visited_error": "visited error", "far_change": "far change", "max_curvature": "achieved curvature",
-                "peak_offset_acceleration": "peak offset acceleration"}
+                "peak_offset_acceleration": "peak offset acceleration",
+                "peak_offset_acceleration_filtered": "filtered peak offset acceleration"}
 METRIC_UNITS = {"visited_error": "rad", "far_change": "rad", "max_curvature": "rad/rad^2",
-                "peak_offset_acceleration": "rad/s^2"}
+                "peak_offset_acceleration": "rad/s^2", "peak_offset_acceleration_filtered": "rad/s^2"}
 
 
 def compare_session(problem: "ComparisonInput", width: float, curvature: float,
                     widths: Sequence[float] | None = None, curvatures: Sequence[float] | None = None,
                     batch_width: float | None = None,
-                    progress: Callable[[Sequence[MethodSpec]], Iterable[MethodSpec]] | None = None) -> "ComparisonResult":
-    """compare-kernels on one session: ``session_methods`` trained and measured, with the sweep grid,
-    the matched rivals, the headline rows (``HEADLINE_ROLES``), the fronts on every ``FRONT_PLANES``
-    plane (``dominance``) and the summary in words (``summary_text``). Pure numpy, no I/O."""
-    grid = sweep_grids(correction_sizes_of(problem), width, curvature, problem.settings.max_width, widths, curvatures)
-    rivals = matched_rivals(problem, curvature)
-    specs = session_methods(problem, width, curvature, widths, curvatures, batch_width, rivals)
+                    progress: Callable[[Sequence[MethodSpec]], Iterable[MethodSpec]] | None = None,
+                    resamples: int = BOOTSTRAP_RESAMPLES, seed: int = 0,
+                    sensitivity: Sequence[tuple[float, float]] = ()) -> "ComparisonResult":
+    """compare-kernels on one session: ``session_methods`` trained and measured, with the sweep grid
+    (default grids extended to their plateaus, ``plateau_grids``; given ones only checked), the matched
+    rivals (``rivals_at``), the matched curve over the curvature sweep (``matched_curve``, bootstrap
+    ``resamples``, ``seed``), the headline rows (``HEADLINE_ROLES``), the fronts on every ``FRONT_PLANES``
+    plane (``dominance``, descriptive) and the summary in words (``summary_text``). ``sensitivity``:
+    (learning rate, regularisation) pairs at which the curve is drawn again (``sensitivity_curves``).
+    Pure numpy, no I/O."""
+    first = sweep_grids(correction_sizes_of(problem), width, curvature, problem.settings.max_width, widths, curvatures)
+    grid, extension = plateau_grids(problem, first, extend_widths=not widths, extend_curvatures=not curvatures)
+    smooth = filtered_problem(problem)
+    rivals = rivals_at(problem, curvature, smooth)
+    specs = session_methods(problem, width, curvature, grid.widths, grid.curvatures, batch_width, rivals)
     result = compare_methods(problem, specs, progress)
-    result.grid, result.rivals = grid, rivals
+    result.grid, result.rivals, result.extension = grid, rivals, extension
     headline = {"prior": "prior", "fixed-curvature": MethodSpec("fixed-curvature", curvature=float(curvature)).label}
     for spec in rivals.specs():
         headline[spec.role] = spec.label
@@ -952,8 +1370,61 @@ def compare_session(problem: "ComparisonInput", width: float, curvature: float,
     headline["batch-ridge"] = MethodSpec("batch-ridge", width=float(batch_width or width)).label
     result.headline = headline
     result.fronts = [dominance(result.metrics, y, x) for y, x in FRONT_PLANES]
+    curve_c = curve_curvatures(grid, curvature)
+    result.curve = matched_curve(problem, curve_c, resamples, seed, rivals={float(curvature): rivals})
+    result.sensitivity = sensitivity_curves(problem, curve_c, sensitivity, resamples, seed)
     result.summary = summary_text(result)
     return result
+
+
+def curve_curvatures(grid: SweepGrid, curvature: float) -> tuple[float, ...]:
+    """The curvatures the matched curve is drawn at: the sweep's and the reference ``c``, ascending."""
+    return tuple(sorted(dict.fromkeys([*grid.curvatures, float(curvature)])))
+
+
+#: ``--sensitivity``'s default settings: learning rates x regularisations around the paper's eta = 1, lambda = 0.
+SENSITIVITY_LEARNING_RATES = (0.5, 1.0)
+SENSITIVITY_REGULARIZATIONS = (0.0, 0.2)
+
+
+def sensitivity_settings(learning_rates: Sequence[float] = SENSITIVITY_LEARNING_RATES,
+                         regularizations: Sequence[float] = SENSITIVITY_REGULARIZATIONS) -> tuple[tuple[float, float], ...]:
+    """Every (learning rate, regularisation) pair with eta * lambda <= 1 (the learner's own bound)."""
+    return tuple((float(eta), float(lam)) for eta in learning_rates for lam in regularizations if eta * lam <= 1.0)
+
+
+def sensitivity_curves(problem: "ComparisonInput", curvatures: Sequence[float], settings: Sequence[tuple[float, float]],
+                       resamples: int = BOOTSTRAP_RESAMPLES, seed: int = 0) -> tuple["MatchedCurve", ...]:
+    """The matched curve again at each (learning rate, regularisation) of ``settings`` (the rivals
+    re-matched under each: a width matched at eta = 1 is not matched at eta = 0.5)."""
+    curves = []
+    for eta, lam in settings:
+        changed = dataclasses.replace(problem, settings=dataclasses.replace(
+            problem.settings, learning_rate=float(eta), regularization=float(lam)))
+        curve = matched_curve(changed, curvatures, resamples, seed)
+        if curve is not None:
+            curves.append(curve)
+    return tuple(curves)
+
+
+def verdict_flips(curves: Sequence["MatchedCurve"], role: str) -> tuple[tuple[float, float, dict[str, str]], ...]:
+    """The curvature bands where the verdict against ``role``'s rival differs between ``curves``:
+    (low c, high c, {"eta=.. lambda=..": verdict}) per maximal run of consecutive flipping curvatures
+    with the same verdicts."""
+    if len(curves) < 2:
+        return ()
+    names = [f"eta={c.learning_rate:g} lambda={c.regularization:g}" for c in curves]
+    common = sorted(set.intersection(*[{p.curvature for p in c.of(role)} for c in curves]))
+    runs: list[list[Any]] = []
+    for c in common:
+        verdicts = {name: curve.verdict_at(role, c) for name, curve in zip(names, curves)}
+        if len(set(verdicts.values())) == 1:
+            continue
+        if runs and runs[-1][2] == verdicts and runs[-1][3] == common.index(c) - 1:
+            runs[-1][1], runs[-1][3] = c, common.index(c)
+        else:
+            runs.append([c, c, verdicts, common.index(c)])
+    return tuple((float(lo), float(hi), v) for lo, hi, v, _ in runs)
 
 
 def _num(value: float | None, unit: str = "") -> str:
@@ -962,53 +1433,112 @@ def _num(value: float | None, unit: str = "") -> str:
     return f"{value:.3g}" + (f" {unit}" if unit else "")
 
 
-def summary_text(result: "ComparisonResult") -> str:
-    """Which family wins at matched curvature, at matched acceleration and on the fronts, in words,
-    every number from the result (either family may win; ties and missing metrics are said as such)."""
-    by_label = {m.label: m for m in result.metrics}
-    y = "visited_error" if result.problem.intended is not None else "far_change"
-    ref = by_label.get(result.headline.get("fixed-curvature", ""))
+ROLE_WORDS = {"matched-curvature": "achieved curvature", "matched-acceleration": "filtered peak offset acceleration"}
+
+
+def _span(low: float, high: float) -> str:
+    return f"c = {_num(low)}" if low == high else f"c = {_num(low)}-{_num(high)}"
+
+
+def _band_words(band: "Band") -> str:
+    where = _span(band.low, band.high)
+    if band.verdict in VERDICTS[:2] and band.difference and band.interval:
+        lo, hi = sorted(abs(v) for v in band.difference)
+        return (f"{band.verdict} for {where} (by {_num(lo)}" + (f"-{_num(hi)}" if hi != lo else "")
+                + f" rad; intervals within [{_num(band.interval[0])}, {_num(band.interval[1])}])")
+    return f"{band.verdict} for {where}"
+
+
+def curve_text(curve: "MatchedCurve", examples: int) -> list[str]:
+    """The matched curve's bands in words, one clause per rival role."""
     parts = []
-    for role, metric in (("matched-curvature", "max_curvature"), ("matched-acceleration", "peak_offset_acceleration")):
-        rival = by_label.get(result.headline.get(role, ""))
-        if ref is None or rival is None:
-            parts.append(f"no fixed width matches {ref.label if ref else 'fixed curvature'}'s "
-                         f"{METRIC_WORDS[metric]}")
+    for role in CURVE_ROLES:
+        bands = curve.bands(role)
+        if bands:
+            parts.append(f"against the fixed width matched on {ROLE_WORDS[role]} (visited-error difference, "
+                         f"{curve.confidence:.0%} bootstrap interval over the {examples} examples, {curve.resamples} "
+                         f"resamples): " + ", ".join(_band_words(b) for b in bands))
+    return parts
+
+
+def _reference_words(curve: "MatchedCurve", curvature: float) -> list[str]:
+    parts = []
+    for point in curve.of("matched-curvature") + curve.of("matched-acceleration"):
+        if point.curvature != curvature or point.difference is None:
             continue
-        a, b = getattr(ref, y), getattr(rival, y)
-        if a is None or b is None:
+        parts.append(f"at the reference c = {_num(curvature)} against w = {point.width:g} (matched on "
+                     f"{ROLE_WORDS[point.role]}: {_num(point.matched_value)} vs "
+                     f"{_num(point.achieved_curvature if point.role == 'matched-curvature' else point.filtered_acceleration)}"
+                     f" {'rad/rad^2' if point.role == 'matched-curvature' else 'rad/s^2'}) visited error "
+                     f"{_num(point.error_curvature)} vs {_num(point.error_width)} rad, difference "
+                     f"{_num(point.difference)} [{_num(point.low)}, {_num(point.high)}]: {point.verdict}")
+    return parts
+
+
+def _grid_words(result: "ComparisonResult") -> str:
+    grid, y = result.grid, _error_metric(result.problem)
+    head = (f"grids: {len(grid.widths)} widths {_num(grid.widths[0])}-{_num(grid.widths[-1])}, "
+            f"{len(grid.curvatures)} curvatures {_num(grid.curvatures[0])}-{_num(grid.curvatures[-1])}")
+    open_ends = [e for e in result.extension if not e.plateau]
+    if not result.extension:
+        return head
+    if not open_ends:
+        return (f"{head}, each family's {METRIC_WORDS[y]} changing by at most {PLATEAU_TOLERANCE:g} rad over the "
+                "last step at both ends (plateaus reached)")
+    said = "; ".join(f"{FAMILY_WORDS[e.family]}'s {e.end} end ({_num(e.value)}) "
+                     + ("has one point" if e.change is None else f"still changes by {_num(e.change)} rad per step")
+                     + {"given": " (grid as given)", "limit": " (at the grid's limit)",
+                        "steps": f" (after {MAX_EXTENSIONS} added steps)"}.get(e.stopped, "") for e in open_ends)
+    return f"{head}; no plateau at: {said}"
+
+
+def _best_words(result: "ComparisonResult") -> str:
+    y = _error_metric(result.problem)
+    best = []
+    for family in (*FAMILIES, "global-offset"):
+        rows = [m for m in result.metrics if m.kind == family and not m.role and getattr(m, y) is not None]
+        if rows:
+            m = min(rows, key=lambda m: getattr(m, y))
+            best.append(f"{m.label} {_num(getattr(m, y))}")
+    return (f"lowest {METRIC_WORDS[y]} on the grids (one session, no interval): " + ", ".join(best)) if best else ""
+
+
+def flip_text(curves: Sequence["MatchedCurve"]) -> list[str]:
+    """Where the verdict changes with the learning settings (``verdict_flips``), in words."""
+    if len(curves) < 2:
+        return []
+    tried = ", ".join(f"eta={c.learning_rate:g} lambda={c.regularization:g}" for c in curves)
+    parts = []
+    for role in CURVE_ROLES:
+        if not all(c.of(role) for c in curves):
             continue
-        lower = "fixed curvature" if a < b else "fixed width" if b < a else "neither"
-        parts.append(
-            f"at matched {METRIC_WORDS[metric]} ({_num(getattr(ref, metric))} vs {_num(getattr(rival, metric))} "
-            f"{METRIC_UNITS[metric]}) {ref.label} has {METRIC_WORDS[y]} {_num(a)} rad against {_num(b)} for "
-            f"{rival.label.split(' (')[0]}: {lower} is lower"
-            + (f" by {_num(abs(a - b))} rad ({abs(a - b) / max(a, b) * 100:.0f} %)" if lower != "neither" else ""))
-    for d in result.fronts:
-        if d.y != y:
+        flips = verdict_flips(curves, role)
+        if not flips:
+            parts.append(f"at matched {ROLE_WORDS[role]} the verdicts hold at every setting tried ({tried})")
             continue
-        where = f"{METRIC_WORDS[d.y]} against {METRIC_WORDS[d.x]}"
-        if d.x_range is None:
-            parts.append(f"on the front of {where} the families cannot be compared (no common range)")
-            continue
-        total = sum(d.combined.values())
-        if d.winner is None:
-            parts.append(f"on the front of {where} neither family is lower over "
-                         f"{_num(d.x_range[0])}-{_num(d.x_range[1])} {METRIC_UNITS[d.x]}")
-            continue
-        other = next(f for f in FAMILIES if f != d.winner)
-        budget = (f"within the same {METRIC_WORDS[d.x]} ({_num(d.x_range[0])}-{_num(d.x_range[1])} "
-                  f"{METRIC_UNITS[d.x]}) its best {METRIC_WORDS[d.y]} is {_num(d.advantage)} rad "
-                  f"({d.relative * 100:.0f} %) lower on average")
-        if d.dominates:
-            parts.append(f"on the front of {where} {FAMILY_WORDS[d.winner]} dominates: {budget}, lower at "
-                         f"{d.better_share * 100:.0f} % of budgets and never higher, and it holds "
-                         f"{d.combined[d.winner]} of the {total} points on the joint front")
-        else:
-            parts.append(f"on the front of {where} neither family dominates: {FAMILY_WORDS[d.winner]} is ahead, "
-                         f"{budget}, lower at {d.better_share * 100:.0f} % of budgets and {FAMILY_WORDS[other]} at "
-                         f"{d.worse_share * 100:.0f} %; {FAMILY_WORDS[d.winner]} holds {d.combined[d.winner]} of the "
-                         f"{total} points on the joint front")
+        said = "; ".join(f"{_span(lo, hi)} (" + ", ".join(f"{k}: {v}" for k, v in verdicts.items()) + ")"
+                         for lo, hi, verdicts in flips)
+        parts.append(f"at matched {ROLE_WORDS[role]} the verdict changes with the settings for {said}")
+    return parts
+
+
+def summary_text(result: "ComparisonResult") -> str:
+    """What the comparison shows, in words, every number from the result: the matched curve's verdict
+    per curvature band (a family is "lower" only where the interval excludes zero), the reference point,
+    the grids and whether each family reached its plateau, the lowest error of each family on them (as
+    single values, not a verdict) and, with ``sensitivity``, the bands where the verdict flips."""
+    parts: list[str] = []
+    if result.curve is not None:
+        parts += curve_text(result.curve, int(result.problem.example_x.shape[0]))
+        parts += _reference_words(result.curve, result.grid.reference_curvature if result.grid else math.nan)
+    else:
+        parts.append("no matched curve: the session has no intended mapping to measure errors against")
+    if result.grid is not None:
+        parts.append(_grid_words(result))
+    best = _best_words(result)
+    if best:
+        parts.append(best)
+    parts += flip_text(((result.curve,) if result.curve is not None else ()) + tuple(result.sensitivity))
     text = "; ".join(parts)
     return (text[:1].upper() + text[1:] + ".") if text else ""
 
@@ -1023,7 +1553,34 @@ def headline_labels(result: "ComparisonResult") -> list[str]:
 
 FRONT_CODES = {plane: f"{'err' if plane[0] == 'visited_error' else 'far'}/{'curv' if plane[1] == 'max_curvature' else 'acc'}"
                for plane in FRONT_PLANES}
-SWEEP_COLUMNS = ("method", "visited_error", "far_change", "max_curvature", "peak_offset_acceleration", "fronts")
+SWEEP_COLUMNS = ("method", "visited_error", "far_change", "max_curvature", "peak_offset_acceleration",
+                 "peak_offset_acceleration_filtered", "p99_offset_acceleration_filtered", "fronts")
+#: The matched curve's table: one row per curvature and rival (``CurvePoint``).
+CURVE_COLUMNS = ("c", "achieved_curvature", "filtered_acceleration", "rival", "width", "matched_value",
+                 "fc_error", "fw_error", "difference", "low", "high", "verdict")
+VERDICT_CODES = {VERDICTS[0]: "FC lower", VERDICTS[1]: "FW lower", VERDICTS[2]: "-", VERDICTS[3]: "no match"}
+
+
+def curve_rows(curve: "MatchedCurve") -> list[list[Any]]:
+    """The matched curve's points in ``CURVE_COLUMNS`` order, by curvature then rival."""
+    order = {role: i for i, role in enumerate(CURVE_ROLES)}
+    return [[p.curvature, p.achieved_curvature, p.filtered_acceleration, p.role.split("-")[1], _f(p.width),
+             _f(p.matched_value), _f(p.error_curvature), _f(p.error_width), _f(p.difference), _f(p.low), _f(p.high),
+             p.verdict] for p in sorted(curve.points, key=lambda p: (p.curvature, order[p.role]))]
+
+
+def _setting_name(curve: "MatchedCurve") -> str:
+    return f"eta={curve.learning_rate:g} lambda={curve.regularization:g}"
+
+
+def sensitivity_columns(curves: Sequence["MatchedCurve"]) -> tuple[str, ...]:
+    return ("c", *(_setting_name(c) for c in curves))
+
+
+def sensitivity_rows(curves: Sequence["MatchedCurve"], role: str) -> list[list[Any]]:
+    """Per curvature the verdict code (``VERDICT_CODES``) against ``role``'s rival under each setting."""
+    values = sorted({p.curvature for c in curves for p in c.of(role)})
+    return [[c, *(VERDICT_CODES.get(curve.verdict_at(role, c) or "", "") for curve in curves)] for c in values]
 
 
 def sweep_rows(result: "ComparisonResult") -> list[list[Any]]:
@@ -1040,15 +1597,17 @@ def sweep_rows(result: "ComparisonResult") -> list[list[Any]]:
         for m in sorted((m for m in result.metrics if m.kind == family),
                         key=lambda m: (m.width or 0.0, m.curvature or 0.0, m.role)):
             rows.append([m.label, _f(m.visited_error), _f(m.far_change), _f(m.max_curvature),
-                         _f(m.peak_offset_acceleration), " ".join(on.get(m.label, [])) or "-"])
+                         _f(m.peak_offset_acceleration), _f(m.peak_offset_acceleration_filtered),
+                         _f(m.p99_offset_acceleration_filtered), " ".join(on.get(m.label, [])) or "-"])
     return rows
 
 
 # ----------------------------------------------------------------------------- table and JSON
 
 TABLE_COLUMNS = ("method", "loo_error", "visited_error", "far_error", "far_change", "max_curvature",
-                 "bound", "peak_acceleration", "peak_offset_acceleration", "reach_median",
-                 "clamped_frames", "examples_needed")
+                 "bound", "peak_acceleration", "peak_offset_acceleration", "peak_acceleration_filtered",
+                 "p99_acceleration_filtered", "peak_offset_acceleration_filtered", "p99_offset_acceleration_filtered",
+                 "reach_median", "clamped_frames", "examples_needed")
 
 
 def table_rows(result: ComparisonResult, labels: Sequence[str] | None = None) -> list[list[Any]]:
@@ -1061,7 +1620,8 @@ def table_rows(result: ComparisonResult, labels: Sequence[str] | None = None) ->
         rows.append([
             m.label, _f(d["loo_error"]), _f(d["visited_error"]), _f(d["far_error"]), _f(d["far_change"]),
             _f(d["max_curvature"]), _f(d["curvature_bound"]), _f(d["peak_acceleration"]),
-            _f(d["peak_offset_acceleration"]),
+            _f(d["peak_offset_acceleration"]), _f(d["peak_acceleration_filtered"]), _f(d["p99_acceleration_filtered"]),
+            _f(d["peak_offset_acceleration_filtered"]), _f(d["p99_offset_acceleration_filtered"]),
             "inf" if m.kind == "global-offset" else _f(d["reach_median"]),
             m.clamped_frames, "-" if m.examples_needed is None else m.examples_needed,
         ])
@@ -1094,6 +1654,15 @@ def metrics_json(result: ComparisonResult) -> dict[str, Any]:
             "correction_sizes": list(result.grid.correction_sizes),
             "reference_width": result.grid.reference_width, "reference_curvature": result.grid.reference_curvature},
         "rivals": None if result.rivals is None else result.rivals.as_dict(),
+        "acceleration_filter": ACCELERATION_FILTER,
+        "grid_extension": {"tolerance_rad": PLATEAU_TOLERANCE, "max_steps": MAX_EXTENSIONS,
+                           "ends": [e.as_dict() for e in result.extension]},
+        "matched_curve": None if result.curve is None else result.curve.as_dict(),
+        "sensitivity": None if not result.sensitivity else {
+            "curves": [c.as_dict() for c in result.sensitivity],
+            "flips": {role: [{"low": lo, "high": hi, "verdicts": v}
+                             for lo, hi, v in verdict_flips((result.curve, *result.sensitivity), role)]
+                      for role in CURVE_ROLES}},
         "headline": dict(result.headline),
         "fronts": [d.as_dict() for d in result.fronts],
         "summary": result.summary,

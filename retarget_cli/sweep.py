@@ -67,11 +67,15 @@ COLUMNS: tuple[tuple[str, str], ...] = (
     ("loo_error", "float64"), ("visited_error", "float64"), ("far_error", "float64"),
     ("far_change", "float64"), ("max_curvature", "float64"), ("curvature_bound", "float64"),
     ("peak_acceleration", "float64"), ("peak_offset_acceleration", "float64"),
+    ("peak_acceleration_filtered", "float64"), ("p99_acceleration_filtered", "float64"),
+    ("peak_offset_acceleration_filtered", "float64"), ("p99_offset_acceleration_filtered", "float64"),
     ("reach_median", "float64"), ("clamped_frames", "int64"), ("examples_needed", "int64"),
     ("error", "string"),
 )
 METRICS = ("loo_error", "visited_error", "far_error", "far_change", "max_curvature", "peak_acceleration",
-           "peak_offset_acceleration", "reach_median", "clamped_frames", "examples_needed")
+           "peak_offset_acceleration", "peak_acceleration_filtered", "p99_acceleration_filtered",
+           "peak_offset_acceleration_filtered", "p99_offset_acceleration_filtered", "reach_median", "clamped_frames",
+           "examples_needed")
 KIND_ORDER = ("prior", "fixed-width", "fixed-curvature", "global-offset", "batch-ridge")
 
 #: Settings a grid may set for every online method (the config's kernel block gives the rest).

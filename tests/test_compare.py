@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from retarget_cli.compare import (
+    FRONT_PLANES,
     REACH_FACTOR,
     ComparisonInput,
     LearnerSettings,
@@ -342,7 +343,8 @@ def test_compare_kernels_end_to_end_writes_rrd_and_json(tmp_path: Path) -> None:
     out = tmp_path / "compare.rrd"
     env = dict(os.environ, COLUMNS="400", NO_COLOR="1", TERM="dumb")
     proc = subprocess.run(
-        [sys.executable, "-m", "retarget_cli.cli", "compare-kernels", *args, "--out", str(out), "--json"],
+        [sys.executable, "-m", "retarget_cli.cli", "compare-kernels", *args, "--out", str(out), "--json",
+         "--resamples", "20"],
         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300,
     )
     assert proc.returncode == 0, proc.stderr
@@ -369,6 +371,14 @@ def test_compare_kernels_end_to_end_writes_rrd_and_json(tmp_path: Path) -> None:
     reference = by_label[payload["headline"]["fixed-curvature"]]
     assert matched["max_curvature"] == pytest.approx(reference["max_curvature"], rel=0.02)
     assert len(payload["fronts"]) == 4 and payload["summary"]
+    # the matched curve: every curvature of the sweep against both rivals, each with its interval
+    curve = payload["matched_curve"]
+    assert curve["resamples"] == 20 and sorted({p["curvature"] for p in curve["points"]}) == sorted(curvatures)
+    for point in curve["points"]:
+        if point["width"] is not None:
+            assert point["difference"] == pytest.approx(point["error_curvature"] - point["error_width"])
+    assert {e["family"] + e["end"] for e in payload["grid_extension"]["ends"]} == {
+        "fixed-widthlow", "fixed-widthhigh", "fixed-curvaturelow", "fixed-curvaturehigh"}
     # training repairs the unnatural prior where the operator moved
     assert reference["visited_error"] < 0.5 * by_label["prior"]["visited_error"]
     # the recording reads back and holds every headline method's slices, ghosts and joint series
@@ -410,8 +420,7 @@ def test_compare_kernels_end_to_end_writes_rrd_and_json(tmp_path: Path) -> None:
     # series are named by the method's label, as the tables and the other tabs name them
     assert columns[("/joints/j1/fixed-curvature_c2", "SeriesLines:names")][0] == ["fixed-curvature c=2"]
     # the fronts tab: each family's points (every swept method) and its front, on every plane
-    for key in ("visited_error_vs_max_curvature", "visited_error_vs_peak_offset_acceleration",
-                "far_change_vs_max_curvature", "far_change_vs_peak_offset_acceleration"):
+    for key in (f"{y}_vs_{x}" for y, x in FRONT_PLANES):
         for family in ("fixed-width", "fixed-curvature"):
             labels = columns[(f"/fronts/{key}/{family}/points", "Points2D:labels")][0]
             assert sorted(labels) == sorted(m["label"] for m in payload["methods"] if m["kind"] == family)
@@ -613,9 +622,9 @@ def test_fronts_of_a_session_are_non_dominated_and_the_summary_names_the_measure
     assert d.winner == winner
     assert d.advantage == pytest.approx(abs(gap.mean()), rel=1e-9)
     assert d.dominates == bool((gap * (1 if winner == "fixed-width" else -1) >= 0).all())
-    words = {"fixed-width": "fixed width", "fixed-curvature": "fixed curvature"}[winner]
-    sentence = result.summary.split("against achieved curvature ")[1]
-    assert sentence.startswith(f"{words} dominates" if d.dominates else f"neither family dominates: {words} is ahead")
+    # the fronts are descriptive: where a front's winner depends on where the grids end, the summary
+    # does not claim it (its verdicts come from the matched curve's intervals)
+    assert "dominates" not in result.summary
     # either family can win: swap which family has the lower errors and the verdict follows
     from dataclasses import replace
 
@@ -637,3 +646,72 @@ def test_sweep_options_take_lists_and_log_grids_and_name_what_is_wrong() -> None
         with pytest.raises(RetargetError, match="--curvature") as info:
             _numbers(text, "--curvature")
         assert message in str(info.value)
+
+
+# ----------------------------------------------------------------------------- filtered accelerations
+
+
+def _savgol_9_2_by_hand(F: int) -> np.ndarray:
+    """(F, F) the Savitzky-Golay smoother (window 9, order 2, edges by the window's own quadratic fit),
+    built from the textbook interior weights (-21, 14, 39, 54, 59, 54, 39, 14, -21)/231 and a least-squares
+    quadratic over the first and last 9 frames (no scipy)."""
+    S = np.zeros((F, F))
+    h = np.array([-21, 14, 39, 54, 59, 54, 39, 14, -21]) / 231.0
+    for k in range(4, F - 4):
+        S[k, k - 4:k + 5] = h
+    V = np.vander(np.arange(9.0), 3)
+    projection = V @ np.linalg.solve(V.T @ V, V.T)  # fitted values of the window's quadratic
+    S[:4, :9] = projection[:4]
+    S[F - 4:, F - 9:] = projection[5:]
+    return S
+
+
+class FirstAnglePrior:
+    """q_j = x_0 for every joint: the commanded trajectory is the first arm angle itself."""
+
+    joint_names = JOINTS
+
+    def predict(self, X: np.ndarray) -> np.ndarray:
+        return np.repeat(np.atleast_2d(X)[:, :1], N_JOINTS, axis=1)
+
+
+def test_filtered_acceleration_of_a_noisy_quadratic_is_the_quadratics_within_the_derived_noise() -> None:
+    """x_0(t) = a t^2 / 2 + v t plus white noise sigma at 30 Hz: the filter keeps a quadratic exactly,
+    so the filtered second difference is a plus noise whose standard deviation per frame is
+    sigma * |row of (second difference o smoother)| / dt^2 (the smoother built by hand). Peak and 99th
+    percentile lie within 5 of the largest such deviations of a (a 5-sigma miss among 300 frames has
+    probability < 2e-4); the raw peak is the tracker's noise (sigma sqrt(6) / dt^2 each frame), far off."""
+    from retarget_cli.compare import peak_and_percentile, smoothed_angles
+
+    F, dt, a, v, sigma = 300, 1.0 / 30.0, 10.0, 0.3, 0.002
+    t = np.arange(F) * dt
+    X = np.zeros((F, 4))
+    X[:, 0] = 0.5 * a * t**2 + v * t + np.random.default_rng(1).normal(0.0, sigma, F)
+    X[:, 1:] = 0.1  # still: no acceleration
+    times = np.round(t * 1e9).astype(np.int64)
+    D = np.zeros((F - 2, F))
+    for k in range(F - 2):
+        D[k, k:k + 3] = (1.0, -2.0, 1.0)
+    deviation = sigma * np.linalg.norm(D @ _savgol_9_2_by_hand(F), axis=1).max() / dt**2
+    assert deviation < 0.1 * a  # the derivation's point: the filtered noise is small against a
+    peak, p99 = peak_and_percentile(smoothed_angles(X)[:, :1], times)
+    assert abs(peak - a) <= 5 * deviation and abs(p99 - a) <= 5 * deviation
+    raw_peak, _ = peak_and_percentile(X[:, :1], times)
+    assert raw_peak > a + 2 * sigma * np.sqrt(6.0) / dt**2  # unfiltered: several noise deviations away
+    # compare-kernels measures the commanded trajectory (the prior here) on the same filtered input
+    problem = ComparisonInput(joint_names=JOINTS, prior=FirstAnglePrior(), example_x=np.zeros((0, 4)),
+                              example_targets=np.zeros((0, N_JOINTS)), example_indices=np.zeros(0, int),
+                              frames_x=X, times_ns=times, limits=np.tile([-1e4, 1e4], (N_JOINTS, 1)))
+    prior = compare_methods(problem, [MethodSpec("prior")]).metrics[0]
+    assert (prior.peak_acceleration_filtered, prior.p99_acceleration_filtered) == pytest.approx((peak, p99))
+    assert prior.peak_acceleration == pytest.approx(raw_peak)
+
+
+def test_runs_shorter_than_the_filter_window_are_left_out() -> None:
+    from retarget_cli.compare import smoothed_angles
+
+    X = np.arange(40.0)[:, None] * np.ones((1, 4))
+    X[8] = np.nan  # frames 0-7: a run of 8 < 9, left out; 9-39: smoothed (a line stays a line)
+    out = smoothed_angles(X)
+    assert np.isnan(out[:9]).all()
+    np.testing.assert_allclose(out[9:], X[9:], atol=1e-9)

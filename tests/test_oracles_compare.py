@@ -334,11 +334,20 @@ def test_peak_acceleration_of_a_trajectory_with_no_defined_neighbourhood_is_zero
     assert peak_acceleration(Q, t) == 0.0
 
 
-def test_summary_states_each_fronts_advantage_as_the_front_computed_it(session) -> None:
-    won = [d for d in session.fronts if d.winner is not None and d.y == "visited_error"]
-    assert won, "the case must have a front with a winner"
-    for d in won:
-        assert f"its best visited error is {d.advantage:.3g} rad ({d.relative * 100:.0f} %)" in session.summary
+def test_summary_states_each_band_of_the_matched_curve_as_the_curve_computed_it(session) -> None:
+    """Every band's verdict and curvature span is in the summary, and only the curve's bands say
+    "lower" (a family is lower only where its interval excludes zero)."""
+    from retarget_cli.compare import CURVE_ROLES, _band_words
+
+    curve = session.curve
+    for role in CURVE_ROLES:
+        for band in curve.bands(role):
+            assert _band_words(band) in session.summary
+            inside = [p for p in curve.of(role) if band.low <= p.curvature <= band.high]
+            for p in inside:
+                expected = ("fixed curvature lower" if p.high < 0 else "fixed width lower" if p.low > 0
+                            else "no difference shown")
+                assert p.verdict == band.verdict == expected
 
 def test_far_threshold_of_a_single_example_is_the_75th_percentile_of_its_distances(case) -> None:
     problem, x, q, y, frames, intended, limits, result = case
@@ -384,37 +393,43 @@ def _metrics(label: str, kind: str, visited: float, curvature: float, accelerati
                          role=role)
 
 
-def test_the_summary_says_when_fixed_width_is_lower(case) -> None:
-    """Either family may win (summary_text's contract): here the matched-curvature rival has the lower
-    visited error (0.2 against 0.3: by 0.1 rad, 0.1/0.3 = 33 %), fixed curvature wins at matched
-    acceleration (0.3 against 0.4: 25 %), and fixed width dominates the front."""
-    from retarget_cli.compare import ComparisonResult, Dominance, summary_text
+def _point(role: str, c: float, diff: float, low: float, high: float, verdict: str):
+    from retarget_cli.compare import CurvePoint
+
+    return CurvePoint(role, c, 2.0 * c, 10.0 * c, 3.0 * c, 2.0 * c, 0.3, 0.3 - diff, diff, low, high, verdict)
+
+
+def test_the_summary_says_when_fixed_width_is_lower_and_where_no_difference_is_shown(case) -> None:
+    """Either family may win (summary_text's contract), per band of curvatures: a hand-made curve
+    where fixed curvature is lower at c = 1-2, no difference is shown at 4 and fixed width is lower at
+    8-16 (by 0.02-0.05 rad), against the matched-curvature rival only."""
+    from retarget_cli.compare import ComparisonResult, MatchedCurve, summary_text
 
     problem = case[0]
-    metrics = [
-        _metrics("fixed-curvature c=2", "fixed-curvature", 0.3, 2.5, 40.0, c=2.0),
-        _metrics("fixed-width w=3 (matched curvature)", "fixed-width", 0.2, 2.5, 55.0, "matched-curvature", 3.0),
-        _metrics("fixed-width w=5 (matched acceleration)", "fixed-width", 0.4, 3.5, 40.0, "matched-acceleration", 5.0),
-    ]
-    front = Dominance("visited_error", "max_curvature", {}, {"fixed-width": 3, "fixed-curvature": 1}, (1.0, 4.0),
-                      "fixed-width", 0.05, 0.2, 1.0, 0.0)
-    result = ComparisonResult(problem, [], metrics, np.zeros((0, N)), np.zeros(0, int), 0.0, {},
-                              headline={"fixed-curvature": metrics[0].label, "matched-curvature": metrics[1].label,
-                                        "matched-acceleration": metrics[2].label},
-                              fronts=[front])
+    points = (_point("matched-curvature", 1.0, -0.03, -0.05, -0.01, "fixed curvature lower"),
+              _point("matched-curvature", 2.0, -0.01, -0.02, -0.001, "fixed curvature lower"),
+              _point("matched-curvature", 4.0, 0.01, -0.01, 0.03, "no difference shown"),
+              _point("matched-curvature", 8.0, 0.02, 0.01, 0.04, "fixed width lower"),
+              _point("matched-curvature", 16.0, 0.05, 0.02, 0.08, "fixed width lower"))
+    curve = MatchedCurve("visited_error", 100, 0, 0.95, 1.0, 0.0, points)
+    result = ComparisonResult(problem, [], [], np.zeros((0, N)), np.zeros(0, int), 0.0, {}, curve=curve)
+    E = problem.example_x.shape[0]
     assert summary_text(result) == (
-        "At matched achieved curvature (2.5 vs 2.5 rad/rad^2) fixed-curvature c=2 has visited error 0.3 rad "
-        "against 0.2 for fixed-width w=3: fixed width is lower by 0.1 rad (33 %); "
-        "at matched peak offset acceleration (40 vs 40 rad/s^2) fixed-curvature c=2 has visited error 0.3 rad "
-        "against 0.4 for fixed-width w=5: fixed curvature is lower by 0.1 rad (25 %); "
-        "on the front of visited error against achieved curvature fixed width dominates: within the same "
-        "achieved curvature (1-4 rad/rad^2) its best visited error is 0.05 rad (20 %) lower on average, lower at "
-        "100 % of budgets and never higher, and it holds 3 of the 4 points on the joint front.")
-    tie = dataclasses.replace(metrics[1], visited_error=0.3)
-    result.metrics, result.fronts = [metrics[0], tie], []
-    assert summary_text(result).startswith(
-        "At matched achieved curvature (2.5 vs 2.5 rad/rad^2) fixed-curvature c=2 has visited error 0.3 rad "
-        "against 0.3 for fixed-width w=3: neither is lower; no fixed width matches")
+        f"Against the fixed width matched on achieved curvature (visited-error difference, 95% bootstrap interval "
+        f"over the {E} examples, 100 resamples): fixed curvature lower for c = 1-2 (by 0.01-0.03 rad; intervals "
+        "within [-0.05, -0.001]), no difference shown for c = 4, fixed width lower for c = 8-16 (by 0.02-0.05 rad; "
+        "intervals within [0.01, 0.08]).")
+    # the same curve at a second setting where c = 4 turns: the flip is named with both verdicts
+    other = MatchedCurve("visited_error", 100, 0, 0.95, 0.5, 0.2,
+                         points[:2] + (_point("matched-curvature", 4.0, 0.03, 0.01, 0.05, "fixed width lower"),)
+                         + points[3:])
+    result.sensitivity = (other,)
+    assert summary_text(result).endswith(
+        "; at matched achieved curvature the verdict changes with the settings for c = 4 (eta=1 lambda=0: no "
+        "difference shown, eta=0.5 lambda=0.2: fixed width lower).")
+    result.sensitivity = (dataclasses.replace(other, points=points),)
+    assert summary_text(result).endswith("; at matched achieved curvature the verdicts hold at every setting tried "
+                                         "(eta=1 lambda=0, eta=0.5 lambda=0.2).")
 
 
 def test_no_match_is_sought_for_a_target_that_is_zero_or_undefined(case) -> None:
@@ -470,3 +485,116 @@ def test_fixed_width_metric_names_the_valid_metrics(case) -> None:
     with pytest.raises(ValueError) as err:
         fixed_width_metric(case[0], W, "loo_error")
     assert str(err.value) == "metric 'loo_error'; valid: max_curvature, peak_offset_acceleration"
+
+
+# ----------------------------------------------------------------------------- the matched curve
+
+
+def _visited_by_hand(problem, terms) -> float:
+    """Mean over defined frames of |prior + o - intended| (unclamped, as visited_error reads)."""
+    q = problem.prior.predict(problem.frames_x) + offset(terms, problem.frames_x)
+    return float(np.nanmean(error_norms(q, problem.intended)))
+
+
+def test_matched_curve_interval_is_scipys_bca_of_the_error_difference_by_an_independent_norma(case) -> None:
+    """At c = C: the point estimate and the BCa interval of (visited error of fixed curvature c) - (of the
+    matched width), with the statistic rebuilt from the 10-line NORMA over the same seeded resamples."""
+    from scipy.stats import bootstrap
+
+    from retarget_cli.compare import matched_curve
+
+    problem, x, q, y = case[:4]
+    curve = matched_curve(problem, [C], resamples=60, seed=3)
+    for point in curve.points:
+        assert point.width is not None
+
+        @np.errstate(divide="ignore")  # a repeated example leaves residual 0: width capped at 1e4
+        def statistic(rows):
+            rows = np.sort(rows)
+            fc = _visited_by_hand(problem, norma(x[rows], y[rows], "curvature")[-1])
+            return fc - _visited_by_hand(problem, norma(x[rows], y[rows], "width", width=point.width)[-1])
+
+        everything = np.arange(len(x))
+        assert point.difference == pytest.approx(statistic(everything), abs=1e-9)
+        assert point.error_curvature == pytest.approx(_visited_by_hand(problem, norma(x, y, "curvature")[-1]), abs=1e-9)
+        expected = bootstrap((everything,), statistic, n_resamples=60, vectorized=False, method="BCa",
+                             confidence_level=0.95, random_state=np.random.default_rng(3)).confidence_interval
+        assert (point.low, point.high) == pytest.approx((expected.low, expected.high), abs=1e-9)
+        verdict = ("fixed curvature lower" if point.high < 0 else "fixed width lower" if point.low > 0
+                   else "no difference shown")
+        assert point.verdict == verdict
+
+
+def test_curve_bands_are_the_runs_of_equal_verdicts() -> None:
+    from retarget_cli.compare import curve_bands
+
+    verdicts = ["no difference shown", "fixed curvature lower", "fixed curvature lower", "fixed width lower",
+                "no difference shown", "no difference shown"]
+    points = [_point("matched-curvature", 2.0 ** k, 0.01 * k, 0.01 * k - 0.005, 0.01 * k + 0.005, v)
+              for k, v in enumerate(verdicts)]
+    bands = curve_bands(points[::-1])  # any order in, ascending c out
+    assert [(b.low, b.high, b.verdict, b.points) for b in bands] == [
+        (1.0, 1.0, verdicts[0], 1), (2.0, 4.0, verdicts[1], 2), (8.0, 8.0, verdicts[3], 1), (16.0, 32.0, verdicts[4], 2)]
+    assert bands[1].difference == pytest.approx((0.01, 0.02)) and bands[1].interval == pytest.approx((0.005, 0.025))
+
+
+def test_plateau_grids_extend_each_end_until_one_more_step_is_flat(case) -> None:
+    """Each extended end: the last step changes that family's visited error by at most the tolerance
+    (recomputed by the independent NORMA), the points added continue the grid's own ratio, and an end
+    that stops short says why (the next point would pass max_width)."""
+    from retarget_cli.compare import PLATEAU_TOLERANCE, SweepGrid, plateau_grids
+
+    problem, x, q, y = case[:4]
+    start = SweepGrid((2.0, 4.0, 8.0), (1.0, 2.0, 4.0), (), W, C)
+    grid, ends = plateau_grids(problem, start)
+
+    def error(family, value):
+        if family == "fixed-width":
+            return _visited_by_hand(problem, norma(x, y, "width", width=value)[-1])
+        global C
+        saved, C = C, value  # the oracle's curvature bound
+        try:
+            return _visited_by_hand(problem, norma(x, y, "curvature")[-1])
+        finally:
+            C = saved
+
+    for family, values, first in (("fixed-width", grid.widths, start.widths), ("fixed-curvature", grid.curvatures,
+                                                                              start.curvatures)):
+        ratios = np.diff(np.log2(values))
+        np.testing.assert_allclose(ratios, 1.0)  # the start grid's ratio 2, continued at both ends
+        assert set(first) <= set(values)
+        for end in (e for e in ends if e.family == family):
+            a, b = (values[0], values[1]) if end.end == "low" else (values[-1], values[-2])
+            change = abs(error(family, a) - error(family, b))
+            assert end.change == pytest.approx(change, abs=1e-9)
+            if end.plateau:
+                assert change <= PLATEAU_TOLERANCE and end.stopped == "plateau"
+            else:
+                assert end.stopped in ("limit", "steps")
+                if end.stopped == "limit":
+                    assert a * a / b > problem.settings.max_width or a * a / b < 1e-4
+
+
+def test_verdicts_per_band_do_not_change_when_the_grids_are_extended() -> None:
+    """The bundled UP sample: the matched curve over c = 2, 4 and over that grid extended two steps
+    at each end; every shared curvature keeps its interval and verdict (each c sees the same seeded
+    resamples), so the bands of the narrow grid are the wide grid's bands cut to its range."""
+    from pathlib import Path
+
+    from retarget_cli.commands.common import load_inputs
+    from retarget_cli.commands.compare import build_problem
+    from retarget_cli.compare import CURVE_ROLES, matched_curve
+    from retarget_cli.retargeter import TrainingSettings
+
+    sample = Path(__file__).resolve().parents[1] / "sample_logs" / "herb_unnatural.mcap"
+    if not sample.is_file():
+        pytest.skip("bundled sample missing")
+    inputs = load_inputs(sample, None, None)
+    problem, _ = build_problem(inputs, TrainingSettings.from_kernel_defaults(inputs.config.kernel))
+    narrow = matched_curve(problem, [2.0, 4.0], resamples=20, seed=0)
+    wide = matched_curve(problem, [0.5, 1.0, 2.0, 4.0, 8.0], resamples=20, seed=0)
+    for role in CURVE_ROLES:
+        shared = {p.curvature: p for p in wide.of(role) if 2.0 <= p.curvature <= 4.0}
+        assert [dataclasses.astuple(p) for p in narrow.of(role)] == [dataclasses.astuple(shared[c]) for c in (2.0, 4.0)]
+        cut = [(max(b.low, 2.0), min(b.high, 4.0), b.verdict) for b in wide.bands(role) if b.high >= 2.0 and b.low <= 4.0]
+        assert [(b.low, b.high, b.verdict) for b in narrow.bands(role)] == cut

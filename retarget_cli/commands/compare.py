@@ -18,7 +18,8 @@ import numpy as np
 import typer
 
 from .. import __version__
-from ..compare import METHOD_DEFINITIONS, METRIC_DEFINITIONS
+from ..compare import (BOOTSTRAP_RESAMPLES, METHOD_DEFINITIONS, METRIC_DEFINITIONS, SENSITIVITY_LEARNING_RATES,
+                       SENSITIVITY_REGULARIZATIONS)
 from ..config import bundled_data_dir
 from ..errors import RetargetError
 from .paths import bundled_sample_fallback
@@ -82,16 +83,28 @@ def run(
     far_distance: Optional[float] = typer.Option(
         None, "--far-distance", help="rad: far-grid points lie farther than this from every example. Default: the "
         "75th percentile of the visited frames' distances to their nearest example.", show_default=False),
+    resamples: int = typer.Option(
+        BOOTSTRAP_RESAMPLES, "--resamples", help="Bootstrap resamples of the examples behind each interval of the "
+        "matched curve (10 or more)."),
+    seed: int = typer.Option(0, "--seed", help="Seed of the bootstrap resamples (the same for every curvature)."),
+    sensitivity: bool = typer.Option(
+        False, "--sensitivity", help="Draw the matched curve again at learning rates "
+        f"{'/'.join(f'{v:g}' for v in SENSITIVITY_LEARNING_RATES)} x regularisations "
+        f"{'/'.join(f'{v:g}' for v in SENSITIVITY_REGULARIZATIONS)} and name the curvature bands where the verdict "
+        "flips (about 4x the time)."),
     package_path: Optional[List[Path]] = package_path_option(),
     bvh_scale: Optional[str] = BVH_SCALE,
     user: Optional[int] = USER,
     strict: bool = strict_option(),
 ) -> None:
-    """Compare kernel families on one session as a fair fight: a sweep of fixed widths and of fixed
-    curvatures, the fixed widths matched to the reference curvature (same achieved curvature, same
-    peak offset acceleration, c/|a_1|), a global offset and batch ridge; the Pareto fronts and which
-    family dominates them."""
-    from ..compare import SWEEP_COLUMNS, TABLE_COLUMNS, compare_session, headline_labels, metrics_json, sweep_rows, table_rows
+    """Compare kernel families on one session as a fair fight: sweeps of fixed widths and of fixed
+    curvatures extended until both plateau, and for every curvature the fixed widths matched to it
+    (same achieved curvature, same filtered peak offset acceleration): the visited-error difference
+    with bootstrap intervals over the examples and a verdict per curvature band; a global offset and
+    batch ridge; the Pareto fronts."""
+    from ..compare import (CURVE_COLUMNS, SWEEP_COLUMNS, TABLE_COLUMNS, compare_session, curve_rows, headline_labels,
+                           metrics_json, sensitivity_columns, sensitivity_rows, sensitivity_settings, sweep_rows,
+                           table_rows)
     from ..console import config_label, console, emit_json, print_table, progress
     from .common import load_inputs
     from .paths import check_output
@@ -120,10 +133,17 @@ def run(
         from .common import no_examples_error
 
         raise no_examples_error(path, inputs.session, "to compare kernels on")
+    if resamples < 10:
+        raise RetargetError(f"--resamples must be 10 or more, got {resamples}")
+    if seed < 0:
+        raise RetargetError(f"--seed must be >= 0, got {seed}")
     problem, used = build_problem(inputs, base, far_distance)
+    others = tuple(pair for pair in sensitivity_settings()
+                   if pair != (base.learning_rate, base.regularization)) if sensitivity else ()
     result = compare_session(problem, base.width, base.curvature, width_list or None, curvature_list or None,
                              batch_width or base.width,
-                             lambda items: progress(items, len(items), "training and measuring", json_out))
+                             lambda items: progress(items, len(items), "training and measuring", json_out),
+                             resamples=resamples, seed=seed, sensitivity=others)
     for note in inputs.angle_notes:
         say.print(f"note: {note}")
     left_out = ex.numbers[ex.used & ~np.isfinite(ex.x).all(axis=1)]
@@ -142,7 +162,17 @@ def run(
                 json_mode=json_out)
     print_table(f"sweeps: {len(result.grid.widths)} widths, {len(result.grid.curvatures)} curvatures, "
                 "matched rivals; fronts: err = visited_error, far = far_change against curv = max_curvature, "
-                "acc = peak_offset_acceleration", SWEEP_COLUMNS, sweep_rows(result), json_mode=json_out)
+                "acc = peak_offset_acceleration_filtered", SWEEP_COLUMNS, sweep_rows(result), json_mode=json_out)
+    if result.curve is not None:
+        print_table(f"matched curve: visited error of fixed curvature c minus the fixed width matched to it, "
+                    f"{result.curve.confidence:.0%} bootstrap interval over the {len(result.problem.example_x)} "
+                    f"examples ({result.curve.resamples} resamples, seed {result.curve.seed})", CURVE_COLUMNS,
+                    curve_rows(result.curve), json_mode=json_out)
+    if result.sensitivity:
+        curves = (result.curve, *result.sensitivity)
+        for role in ("matched-curvature", "matched-acceleration"):
+            print_table(f"sensitivity: verdict against the width matched on {role.split('-')[1]} per setting",
+                        sensitivity_columns(curves), sensitivity_rows(curves, role), json_mode=json_out)
     say.print(result.summary, markup=False)
     _write_recording(out, result, inputs, np.isin(ex.numbers[used], report.flagged), provenance,
                      tuple(package_path or ()))
@@ -364,8 +394,9 @@ def _front_plots(result: Any) -> tuple[Any, ...]:
                                                            "matched-acceleration", "first-kernel")
               if result.headline.get(role) in by_label]
     plots = []
-    for y, x in (("visited_error", "max_curvature"), ("visited_error", "peak_offset_acceleration"),
-                 ("far_change", "max_curvature"), ("far_change", "peak_offset_acceleration")):
+    from ..compare import FRONT_PLANES
+
+    for y, x in FRONT_PLANES:
         marks = tuple((m.label, float(getattr(m, x)), float(getattr(m, y))) for m in marked
                       if getattr(m, x) is not None and getattr(m, y) is not None)
         plots.append(FrontPlot(f"{y}_vs_{x}", f"{METRIC_WORDS[x]} ({METRIC_UNITS[x]})",
