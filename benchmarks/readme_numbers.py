@@ -191,52 +191,88 @@ def study_block() -> str:
     return "\n".join(lines) + "\n"
 
 
+def _compare_inputs(name: str, folder: Path):
+    """The inputs of one benchmark session: a bundled sample, or one simulated here as
+    ``retarget make-sample --prior-error ERROR`` writes it (``herb_unnatural_local`` -> seed 0, local)."""
+    from retarget_cli.commands.common import load_inputs
+
+    sample = README.parent / "sample_logs" / f"{name}.mcap"
+    if sample.is_file():
+        return load_inputs(sample, None, None), f"sample_logs/{name}.mcap"
+    from retarget_cli.config import load_robot_config
+    from retarget_cli.logs.writer import write_session
+    from retarget_cli.robot import joint_limits
+    from retarget_cli.simulate import SimulationOptions, simulate_session
+
+    error = name.rsplit("_", 1)[1]
+    config = load_robot_config("herb")
+    session = simulate_session(config, joint_limits(config), "unnatural", 0, SimulationOptions(prior_error=error))
+    path = folder / f"{name}.mcap"
+    write_session(path, session, encoding="json", metadata=session.metadata)
+    return load_inputs(path, None, None), f"`make-sample --prior-error {error}`'s {name}.mcap (seed 0)"
+
+
+#: The benchmarks the compare block runs: (session, what it asks for).
+COMPARE_BENCHMARKS = (("herb_unnatural", "UP repair: a constant prior error, the paper's"),
+                      ("herb_natural", "NP task adaptation, far left only"),
+                      ("herb_unnatural_local", "a prior wrong only near the middle of the workspace"))
+
+
 @generator("compare")
 def compare_block() -> str:
-    """compare-kernels' headline rows and summary on both bundled HERB samples, defaults as the command's."""
-    from retarget_cli.commands.common import load_inputs
+    """compare-kernels on the benchmarks (defaults as the command's): headline rows, the matched
+    curve's bands with their intervals, the grids' plateaus and the summary's last clauses."""
+    import tempfile
+
     from retarget_cli.commands.compare import build_problem
-    from retarget_cli.compare import compare_session, headline_labels
+    from retarget_cli.compare import (CURVE_ROLES, ROLE_WORDS, _best_words, _grid_words, compare_session,
+                                      headline_labels)
     from retarget_cli.retargeter import TrainingSettings
 
     def num(value):
         return "-" if value is None else f"{value:.3g}"
 
     lines: list[str] = []
-    tally: dict[str, list] = {}
-    for name, what in (("herb_unnatural", "UP repair"), ("herb_natural", "NP task adaptation")):
-        inputs = load_inputs(README.parent / "sample_logs" / f"{name}.mcap", None, None)
-        base = TrainingSettings.from_kernel_defaults(inputs.config.kernel)
-        problem, used = build_problem(inputs, base)
-        result = compare_session(problem, base.width, base.curvature)
-        by_label = {m.label: m for m in result.metrics}
-        grid = result.grid
-        lines += [f"**sample_logs/{name}.mcap** ({what}, prior {inputs.prior.name}, {used.size} examples; "
-                  f"sweeps: {len(grid.widths)} widths {grid.widths[0]:g}-{grid.widths[-1]:g}, "
-                  f"{len(grid.curvatures)} curvatures {grid.curvatures[0]:g}-{grid.curvatures[-1]:g}; corrections "
-                  f"{min(grid.correction_sizes):.2f}-{max(grid.correction_sizes):.2f} rad):", "",
-                  "| method | visited error (rad) | far change (rad) | achieved curvature | peak offset accel. (rad/s^2) "
-                  "| examples needed |", "|---|---|---|---|---|---|"]
-        for label in headline_labels(result):
-            m = by_label[label]
-            lines.append(f"| {label.replace('|', chr(92) + '|')} | {num(m.visited_error)} | {num(m.far_change)} | "
-                         f"{num(m.max_curvature)} | {num(m.peak_offset_acceleration)} | "
-                         f"{'-' if m.examples_needed is None else m.examples_needed} |")
-        lines += ["", result.summary, ""]
-        ref = by_label[result.headline["fixed-curvature"]]
-        for role in ("matched-curvature", "matched-acceleration"):
-            rival = by_label.get(result.headline.get(role, ""))
-            tally.setdefault(role, []).append(rival is not None and ref.visited_error < rival.visited_error)
-        for d in result.fronts:
-            if d.y == "visited_error":
-                tally.setdefault(d.x, []).append(d.winner if d.dominates else None)
-    n = len(tally["matched-curvature"])
-    fronts = {x: ", ".join(f"{sum(w == f for w in tally[x])} of {n} dominated by {f.replace('-', ' ')}"
-                           for f in ("fixed-curvature", "fixed-width")) for x in ("max_curvature", "peak_offset_acceleration")}
-    lines += [f"Across the {n} samples: fixed curvature has the lower visited error at matched curvature on "
-              f"{sum(tally['matched-curvature'])} of {n} and at matched peak offset acceleration on "
-              f"{sum(tally['matched-acceleration'])} of {n}; visited-error fronts against achieved curvature: "
-              f"{fronts['max_curvature']}; against peak offset acceleration: {fronts['peak_offset_acceleration']}."]
+    at_reference: dict[str, list[str]] = {role: [] for role in CURVE_ROLES}
+    with tempfile.TemporaryDirectory() as folder:
+        for name, what in COMPARE_BENCHMARKS:
+            inputs, where = _compare_inputs(name, Path(folder))
+            base = TrainingSettings.from_kernel_defaults(inputs.config.kernel)
+            problem, used = build_problem(inputs, base)
+            result = compare_session(problem, base.width, base.curvature)
+            by_label = {m.label: m for m in result.metrics}
+            curve = result.curve
+            lines += [f"**{where}** ({what}; prior {inputs.prior.name}, {used.size} examples, corrections "
+                      f"{min(result.grid.correction_sizes):.2f}-{max(result.grid.correction_sizes):.2f} rad):", "",
+                      "| method | visited error (rad) | far change (rad) | achieved curvature | filtered peak / p99 "
+                      "offset accel. (rad/s^2) | raw peak (rad/s^2) | examples needed |", "|---|---|---|---|---|---|---|"]
+            for label in headline_labels(result):
+                m = by_label[label]
+                lines.append(f"| {label.replace('|', chr(92) + '|')} | {num(m.visited_error)} | {num(m.far_change)} | "
+                             f"{num(m.max_curvature)} | {num(m.peak_offset_acceleration_filtered)} / "
+                             f"{num(m.p99_offset_acceleration_filtered)} | {num(m.peak_offset_acceleration)} | "
+                             f"{'-' if m.examples_needed is None else m.examples_needed} |")
+            lines += ["", f"Fixed curvature c minus the width matched to it, visited error, {curve.confidence:.0%} BCa "
+                      f"bootstrap interval over the {used.size} examples ({curve.resamples} resamples), per band of c:", "",
+                      "| matched on | c | verdict | difference (rad) | intervals within (rad) |", "|---|---|---|---|---|"]
+            for role in CURVE_ROLES:
+                for band in curve.bands(role):
+                    span = f"{band.low:.3g}" if band.low == band.high else f"{band.low:.3g}-{band.high:.3g}"
+                    diff = "-" if band.difference is None else (
+                        num(band.difference[0]) if band.difference[0] == band.difference[1]
+                        else f"{num(band.difference[0])} to {num(band.difference[1])}")
+                    interval = "-" if band.interval is None else f"[{num(band.interval[0])}, {num(band.interval[1])}]"
+                    lines.append(f"| {ROLE_WORDS[role]} | {span} | {band.verdict} | {diff} | {interval} |")
+                point = next(p for p in curve.of(role) if p.curvature == result.grid.reference_curvature)
+                at_reference[role].append(point.verdict)
+            grid_words, best_words = _grid_words(result), _best_words(result)
+            lines += ["", grid_words[:1].upper() + grid_words[1:] + "; " + best_words + ".", ""]
+    n = len(COMPARE_BENCHMARKS)
+    said = "; ".join(f"matched on {ROLE_WORDS[role]}: " + ", ".join(
+        f"{sum(v == verdict for v in at_reference[role])} {verdict}" for verdict in dict.fromkeys(at_reference[role]))
+        for role in CURVE_ROLES)
+    lines += [f"At the reference c = 2 across the {n} benchmarks ({said}). One session each: the intervals are over "
+              "its examples, not over operators or sessions."]
     return "\n".join(lines)
 
 

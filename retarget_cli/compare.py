@@ -1008,6 +1008,9 @@ def dominance(metrics: Sequence["MethodMetrics"], y: str, x: str, budgets: int =
 PLATEAU_TOLERANCE = 1.0e-3
 #: Grid steps added at most per end before the plateau is declared not reached (reported as such).
 MAX_EXTENSIONS = 12
+#: Extension steps are the grid's end ratio to this power (2: a 2x grid extends by 4x steps), so reaching a
+#: plateau far beyond the grid costs half the points; the plateau test is then over the larger step.
+EXTENSION_POWER = 2
 #: Smallest width or curvature a grid is extended to (below it every kernel is flat over the workspace).
 MIN_GRID_VALUE = 1.0e-4
 
@@ -1063,6 +1066,7 @@ def _extend_end(values: list[float], low: bool, error: Callable[[float], float],
     """Grow ``values`` (ascending) at one end by its end step until the error's last step is flat."""
     end = "low" if low else "high"
     added = 0
+    step = None  # the grid's own end ratio, squared: the plateau is looked for in steps of twice its log step
     while True:
         if len(values) < 2:
             return GridEnd(family, end, values[0] if values else math.nan, None, None, added, "single")
@@ -1074,7 +1078,8 @@ def _extend_end(values: list[float], low: bool, error: Callable[[float], float],
             return GridEnd(family, end, a, False, change, added, "given")
         if added >= MAX_EXTENSIONS:
             return GridEnd(family, end, a, False, change, added, "steps")
-        nxt = a * (a / b)
+        step = step if step is not None else (a / b) ** EXTENSION_POWER
+        nxt = a * step
         if not (MIN_GRID_VALUE <= nxt <= ceiling):
             return GridEnd(family, end, a, False, change, added, "limit")
         values.insert(0, nxt) if low else values.append(nxt)
@@ -1083,8 +1088,8 @@ def _extend_end(values: list[float], low: bool, error: Callable[[float], float],
 
 def plateau_grids(problem: "ComparisonInput", grid: SweepGrid, extend_widths: bool = True,
                   extend_curvatures: bool = True) -> tuple[SweepGrid, tuple[GridEnd, ...]]:
-    """``grid`` with each family's sweep extended by its own end step at each end until one more step
-    changes that family's error by at most ``PLATEAU_TOLERANCE`` rad (at most ``MAX_EXTENSIONS`` steps,
+    """``grid`` with each family's sweep extended at each end, in steps of its own end ratio squared
+    (``EXTENSION_POWER``), until one more step changes that family's error by at most ``PLATEAU_TOLERANCE`` rad (at most ``MAX_EXTENSIONS`` steps,
     widths up to ``max_width``, nothing below ``MIN_GRID_VALUE``); a family not to extend (its values
     were given) is only checked. Returns the grid and the four ends (``GridEnd``), as reported."""
     error = _ErrorOf(problem)

@@ -18,6 +18,14 @@ The operator model, stated so that later analyses know what they measure against
   ``natural`` scenario, near a far-left reach, NP plus a smooth task adaptation
   (``ADAPTATION``, a Gaussian bump in arm-angle space centred on the reach). ``Session.intended``
   holds that pose for every frame (from the true, noise-free angles).
+- Prior error (``SimulationOptions.prior_error``, ``unnatural`` scenario only): ``constant`` (the
+  paper's UP, the default): the robot runs UP, wrong by the same offset everywhere. ``local``: the
+  robot runs NP, and the operator wants UP's deviation ``UP(x) - NP(x)`` only near the middle of the
+  visited workspace (the median arm angles), weighted by a Gaussian bump of ``LOCAL_SIGMA`` rad, so the
+  prior is wrong in one region and right elsewhere. ``gain``: the robot runs NP and the operator wants
+  that deviation in proportion to the first arm angle across its visited range (0 at its 5th
+  percentile, all of it at the 95th, clipped): a prior wrong by a pose-dependent gain. Both weights
+  lie in [0, 1], so the intent lies between NP and UP and stays inside the limits both are checked for.
 - Examples: the operator pauses (``pause_s``) and gives one at the middle frame of the pause: the
   intended pose plus a small human error (``example_error_rad`` per joint, clipped to the limits).
   ``unnatural``: the robot runs UP and ~11 examples repair it, spread over the visited workspace
@@ -49,6 +57,9 @@ from .skeleton import (
 )
 
 SCENARIOS = ("unnatural", "natural")
+#: How the unnatural scenario's prior is wrong (see the module docstring); "constant" is the paper's UP.
+PRIOR_ERRORS = ("constant", "local", "gain")
+LOCAL_SIGMA = 0.35  # rad: width of the region where a "local" prior is wrong (about a third of the workspace)
 START_NS = 1_767_261_600 * 1_000_000_000  # 2026-01-01T10:00:00Z: fixed, so files are deterministic
 
 #: Task adaptation of the natural scenario, in the operator's arm angles (rad, OPERATOR_ANGLES order):
@@ -97,6 +108,7 @@ class SimulationOptions:
     body: BodyModel = field(default_factory=BodyModel)
     placement: SensorPlacement = field(default_factory=SensorPlacement)
     swap_labels: bool = False  # write left_* data under right_* names (as some openni_tracker builds)
+    prior_error: str = "constant"  # PRIOR_ERRORS: how the unnatural scenario's prior is wrong
     start_ns: int = START_NS
 
 
@@ -117,6 +129,10 @@ def simulate_session(config: RobotConfig, limits: np.ndarray, scenario: str = "u
     """A simulated session for ``config`` (``limits`` ``(n, 2)`` of its arm joints)."""
     if scenario not in SCENARIOS:
         raise ValueError(f"scenario must be one of {SCENARIOS}, got {scenario!r}")
+    if options.prior_error not in PRIOR_ERRORS:
+        raise ValueError(f"prior_error must be one of {PRIOR_ERRORS}, got {options.prior_error!r}")
+    if options.prior_error != "constant" and "unnatural" not in config.priors:
+        raise ValueError(f"prior_error {options.prior_error!r} needs the config's unnatural prior (UP's deviation)")
     rngs = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(7)]
     feasible = Feasibility.for_scenario(config, limits, scenario)
     motion = simulate_motion(feasible, scenario, options, rngs[0], rngs[1])
@@ -180,11 +196,33 @@ def _intent(config: RobotConfig, limits: np.ndarray, motion: Motion, scenario: s
     """Intended pose per frame ``(F, n)`` and the example targets ``(E, n)`` (intent + human error)."""
     centre = _adaptation_centre(motion) if scenario == "natural" else None
     intended = intended_pose(config, motion.angles, centre)
+    if scenario == "unnatural" and options.prior_error != "constant":
+        intended = intended + prior_error_weight(motion.angles, options.prior_error)[:, None] * up_deviation(
+            config, motion.angles)
     error = rng.normal(0.0, options.example_error_rad, (len(motion.example_frames), intended.shape[1]))
     targets = np.clip(intended[motion.example_frames] + error, limits[:, 0], limits[:, 1])
     if options.angle_decimals is not None:
         intended, targets = np.round(intended, options.angle_decimals), np.round(targets, options.angle_decimals)
     return intended, targets
+
+
+def up_deviation(config: RobotConfig, angles: np.ndarray) -> np.ndarray:
+    """``(F, n)`` UP(x) - NP(x): how the paper's unnatural prior differs from the intent (rad)."""
+    natural, unnatural = natural_prior(config), config.priors["unnatural"]
+    return angles @ (unnatural.matrix - natural.matrix).T + (unnatural.bias - natural.bias)
+
+
+def prior_error_weight(angles: np.ndarray, prior_error: str) -> np.ndarray:
+    """``(F,)`` in [0, 1]: how much of UP's deviation the operator wants at each true pose ``angles``
+    ``(F, 4)``: a Gaussian bump of ``LOCAL_SIGMA`` about the median pose ("local"), or a ramp along the
+    first arm angle from its 5th to its 95th percentile ("gain"); 1 everywhere for "constant"."""
+    if prior_error == "local":
+        centre = np.median(angles, axis=0)
+        return np.exp(-0.5 * np.sum((angles - centre) ** 2, axis=1) / LOCAL_SIGMA**2)
+    if prior_error == "gain":
+        low, high = np.percentile(angles[:, 0], [5.0, 95.0])
+        return np.clip((angles[:, 0] - low) / max(high - low, 1e-9), 0.0, 1.0)
+    return np.ones(angles.shape[0])
 
 
 def natural_prior(config: RobotConfig) -> PriorSpec:
@@ -465,7 +503,14 @@ def _metadata(config: RobotConfig, scenario: str, seed: int, options: Simulation
 
     operator_prior = "unnatural" if scenario == "unnatural" else "natural"
     intended = "natural prior" if scenario == "unnatural" else "natural prior + far-left task adaptation"
-    return {
+    extra = {}
+    if scenario == "unnatural" and options.prior_error != "constant":  # the default's bytes stay as they were
+        operator_prior = "natural"
+        intended = ("natural prior + UP's deviation near the median pose (Gaussian, sigma "
+                    f"{LOCAL_SIGMA:g} rad)" if options.prior_error == "local" else
+                    "natural prior + UP's deviation in proportion to the first arm angle (5th-95th percentile ramp)")
+        extra = {"prior_error": options.prior_error}
+    return {**extra,
         "simulated": "true",
         "scenario": scenario,
         "seed": str(seed),

@@ -102,3 +102,46 @@ def test_a_robots_unnatural_preset_in_the_working_folder_names_its_unnatural_ses
     chosen = _unnatural_config(load_robot_config("mybot"))
     assert chosen.path == (tmp_path / "configs" / "mybot_unnatural.yaml").resolve()
     assert chosen.default_prior == "unnatural"
+
+
+@pytest.mark.parametrize("error", ["local", "gain"])
+def test_prior_error_local_and_gain_are_wrong_where_their_weights_say(tmp_path: Path, error: str) -> None:
+    """The robot runs NP; the operator wants NP plus UP's deviation (0.6 rad on J2, configs/herb.yaml)
+    times a weight: a Gaussian of sigma 0.35 rad about the median pose (local) or a ramp along the
+    first arm angle from its 5th to 95th percentile (gain). Checked against that formula on the
+    log's own arm angles (tracker noise of a few hundredths of a radian: the tolerance)."""
+    _make(tmp_path, "--seed", "3", "--prior-error", error)
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert names == sorted(["herb_natural.mcap", f"herb_unnatural_{error}.mcap", f"herb_ros2_{error}.mcap"])
+    config = load_robot_config("herb")
+    session = read_session(tmp_path / f"herb_unnatural_{error}.mcap", config)
+    assert session.metadata["operator_prior"] == "natural" and session.metadata["prior_error"] == error
+    assert session.robot == "herb"
+    angles = arm_angles(session, config, joint_limits(config))
+    ok = angles.valid & np.isfinite(session.intended).all(axis=1)
+    x = angles.values[ok]
+    natural = np.zeros((x.shape[0], 7))
+    natural[:, :4] = x  # NP: the four arm angles onto J1..J4, wrist at zero
+    wanted = session.intended[ok] - natural
+    if error == "local":
+        weight = np.exp(-0.5 * np.sum((x - np.median(x, axis=0)) ** 2, axis=1) / 0.35**2)
+    else:
+        low, high = np.percentile(x[:, 0], [5, 95])
+        weight = np.clip((x[:, 0] - low) / (high - low), 0, 1)
+    # On J1, J3, J4 the intent is NP of the true angles: what is left is the tracker's angle noise, the
+    # yardstick for J2 (whose weight is also read at noisy angles: a little more).
+    noise = np.quantile(np.abs(wanted[:, [0, 2, 3]]), 0.95)
+    assert noise < 0.15 and np.abs(wanted[:, 4:]).max() < 1e-5  # the wrist: exactly NP's zero
+    residual = np.abs(wanted[:, 1] - 0.6 * weight)
+    assert np.quantile(residual, 0.95) < 1.5 * noise + 0.01, (np.quantile(residual, 0.95), noise)
+    # wrong by most of 0.6 rad in one part of the workspace, by little in another
+    assert (weight > 0.8).sum() > 30 and (weight < 0.2).sum() > 30
+    assert np.median(wanted[weight > 0.8, 1]) > 0.45 and np.median(np.abs(wanted[weight < 0.2, 1])) < 0.15
+
+
+def test_a_prior_error_that_is_not_known_is_a_one_line_error(tmp_path: Path) -> None:
+    run = subprocess.run([sys.executable, "-m", "retarget_cli.cli", "make-sample", str(tmp_path / "out"),
+                          "--prior-error", "quadratic"], capture_output=True, text=True, timeout=60)
+    assert run.returncode == 2 and run.stderr.count("\n") == 1
+    assert run.stderr.startswith("error: --prior-error 'quadratic'; valid: constant, local, gain")
+    assert not (tmp_path / "out").exists()

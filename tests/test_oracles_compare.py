@@ -560,8 +560,10 @@ def test_plateau_grids_extend_each_end_until_one_more_step_is_flat(case) -> None
 
     for family, values, first in (("fixed-width", grid.widths, start.widths), ("fixed-curvature", grid.curvatures,
                                                                               start.curvatures)):
-        ratios = np.diff(np.log2(values))
-        np.testing.assert_allclose(ratios, 1.0)  # the start grid's ratio 2, continued at both ends
+        steps = np.diff(np.log2(values))
+        inside = (np.asarray(values[:-1]) >= first[0]) & (np.asarray(values[1:]) <= first[-1])
+        np.testing.assert_allclose(steps[inside], 1.0)  # the start grid's ratio 2 ...
+        np.testing.assert_allclose(steps[~inside], 2.0)  # ... extended by its square at both ends
         assert set(first) <= set(values)
         for end in (e for e in ends if e.family == family):
             a, b = (values[0], values[1]) if end.end == "low" else (values[-1], values[-2])
@@ -572,7 +574,8 @@ def test_plateau_grids_extend_each_end_until_one_more_step_is_flat(case) -> None
             else:
                 assert end.stopped in ("limit", "steps")
                 if end.stopped == "limit":
-                    assert a * a / b > problem.settings.max_width or a * a / b < 1e-4
+                    nxt = a * 4.0 if end.end == "high" else a / 4.0
+                    assert nxt > problem.settings.max_width or nxt < 1e-4
 
 
 def test_verdicts_per_band_do_not_change_when_the_grids_are_extended() -> None:

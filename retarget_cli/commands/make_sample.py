@@ -1,4 +1,5 @@
-"""`retarget make-sample OUT_DIR [--seed N] [--duration S] [--config NAME] [--operators N] [--json]`.
+"""`retarget make-sample OUT_DIR [--seed N] [--duration S] [--config NAME] [--prior-error constant|local|gain]
+[--operators N] [--json]`.
 
 Writes three simulated sessions (``retarget_cli.simulate``) for one robot config, deterministic:
 the same seed, duration and config give byte-identical files.
@@ -12,6 +13,12 @@ the same seed, duration and config give byte-identical files.
 - ``<robot>_ros2.mcap``: a UP session in ROS 2 encoding (``tf2_msgs/msg/TFMessage`` with
   openni_tracker frame names and left/right labels swapped as some openni_tracker builds report
   them; ``sensor_msgs/msg/JointState``), seed ``N + 2``.
+
+``--prior-error local|gain`` makes the two UP sessions' prior wrong only in one region, or by a
+pose-dependent gain (``simulate`` module docstring): the robot runs NP (the log's ``operator_prior`` is
+``natural``, its ``prior_error`` metadata names the error) and the files are named
+``<robot>_unnatural_<error>.mcap``, ``<robot>_ros2_<error>.mcap``; ``constant`` (the default) writes the
+paper's UP sessions, byte for byte as before.
 
 With ``--operators N`` it writes a corpus instead (for ``retarget sweep``): N simulated operators
 (``simulate.operator_traits``: the study's operator model), each with a UP-repair and an
@@ -48,6 +55,11 @@ def run(
     duration: float = typer.Option(120.0, "--duration", help=f"Length of each session in seconds ({MIN_DURATION_S:g} or more)."),
     config: Optional[str] = typer.Option(None, "--config", "-c", help=f"Robot config name or YAML path (default {DEFAULT_CONFIG})."),
     json_out: bool = typer.Option(False, "--json", help="Print the summary as JSON on stdout."),
+    prior_error: str = typer.Option(
+        "constant", "--prior-error", help="How the UP sessions' prior is wrong: constant (the paper's UP: one offset "
+        "everywhere), local (the robot runs NP, wrong only near the middle of the visited workspace by UP's "
+        "deviation) or gain (NP, wrong in proportion to the first arm angle). Not constant: the files are "
+        "<robot>_unnatural_<error>.mcap and <robot>_ros2_<error>.mcap.", show_default=True),
     operators: Optional[int] = typer.Option(
         None, "--operators", help="Instead of the three samples: a corpus of N simulated operators (traits from "
         "the study's operator model), each with a UP-repair and an NP-adaptation session on each bundled robot "
@@ -58,18 +70,29 @@ def run(
     from ..robot import joint_limits
     from ..simulate import SimulationOptions, simulate_session
 
+    from ..simulate import PRIOR_ERRORS
+
     _check(out_dir, seed, duration)
+    if prior_error not in PRIOR_ERRORS:
+        raise RetargetError(f"--prior-error {prior_error!r}; valid: {', '.join(PRIOR_ERRORS)}")
+    if operators is not None and prior_error != "constant":
+        raise RetargetError("--prior-error applies to the three samples, not to an --operators corpus")
     if operators is not None:
         _write_operators(out_dir, operators, seed, duration, config, json_out)
         return
     robot = load_robot_config(config or DEFAULT_CONFIG)
     limits = joint_limits(robot)
     make_folder(out_dir, "OUT_DIR")
-    plan = sample_plan(robot.name, seed)
-    configs = {"natural": robot, "unnatural": _unnatural_config(robot)}
+    plan = sample_plan(robot.name, seed, prior_error)
+    # A local or gain error runs NP on the robot: the natural config, which holds UP for the deviation.
+    configs = {"natural": robot, "unnatural": _unnatural_config(robot) if prior_error == "constant" else robot}
+    if "unnatural" not in robot.priors and prior_error != "constant":
+        raise RetargetError(f"--prior-error {prior_error}: config {robot.name} has no unnatural prior to take the "
+                            "deviation from")
     rows: list[dict[str, Any]] = []
     for name, scenario, encoding, file_seed, swap in progress(plan, len(plan), "writing samples", json_out):
-        options = SimulationOptions(duration_s=duration, swap_labels=swap)
+        options = SimulationOptions(duration_s=duration, swap_labels=swap,
+                                    prior_error=prior_error if scenario == "unnatural" else "constant")
         session = simulate_session(configs[scenario], limits, scenario, file_seed, options)
         path = out_dir / name
         # A config outside the bundled ones is recorded by path and hash, so train/replay/inspect
@@ -137,12 +160,14 @@ def _write_operators(out_dir: Path, operators: int, seed: int, duration: float, 
                   r["examples"], f"{r['bytes'] / 1000:.0f}", r["sha256"][:8]) for r in rows], json_out)
 
 
-def sample_plan(robot: str, seed: int) -> list[tuple[str, str, str, int, bool]]:
-    """(file name, scenario, encoding, seed, swapped labels) of each sample session."""
+def sample_plan(robot: str, seed: int, prior_error: str = "constant") -> list[tuple[str, str, str, int, bool]]:
+    """(file name, scenario, encoding, seed, swapped labels) of each sample session; a prior error other
+    than the paper's constant one is named in the UP files' names (``herb_unnatural_local.mcap``)."""
+    tag = "" if prior_error == "constant" else f"_{prior_error}"
     return [
-        (f"{robot}_unnatural.mcap", "unnatural", "json", seed, False),
+        (f"{robot}_unnatural{tag}.mcap", "unnatural", "json", seed, False),
         (f"{robot}_natural.mcap", "natural", "json", seed + 1, False),
-        (f"{robot}_ros2.mcap", "unnatural", "ros2", seed + 2, True),
+        (f"{robot}_ros2{tag}.mcap", "unnatural", "ros2", seed + 2, True),
     ]
 
 
