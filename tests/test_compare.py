@@ -476,7 +476,8 @@ def test_compare_kernels_takes_session_config_prior_and_settings_from_model_yaml
     runner = CliRunner()
     trained = runner.invoke(app, ["train", str(session), "--curvature", "1.5", "--prior", "unnatural"])
     assert trained.exit_code == 0, trained.output
-    result = runner.invoke(app, ["compare-kernels", "--out", "c.rrd", "--json", "--widths", "4", "--curvature", "1"])
+    result = runner.invoke(app, ["compare-kernels", "--out", "c.rrd", "--json", "--widths", "4", "--curvature", "1",
+                                 "--resamples", "20"])
     assert result.exit_code == 0, result.output
     payload = json.loads(result.stdout)
     assert Path(payload["session"]["path"]).resolve() == session.resolve()  # the model's session, not the sample
@@ -489,14 +490,14 @@ def test_compare_kernels_takes_session_config_prior_and_settings_from_model_yaml
 # ----------------------------------------------------------------------------- the fair fight: sweeps, rivals, fronts
 
 
-def _sparse_problem(seed: int = 7, count: int = 6) -> ComparisonInput:
+def _sparse_problem(seed: int = 7, count: int = 6, steps: int = 600) -> ComparisonInput:
     """Examples of different correction sizes (0.1-0.6 rad) on a 30 Hz trajectory through them."""
     rng = np.random.default_rng(seed)
     x = rng.uniform(-1.0, 1.0, (count, 4))
     targets = np.zeros((count, N_JOINTS))
     targets[:, 1] = rng.uniform(0.1, 0.6, count) * rng.choice([-1.0, 1.0], count)
     targets[:, 3] = rng.uniform(-0.1, 0.1, count)
-    t = np.linspace(0.0, 1.0, 600)[:, None]
+    t = np.linspace(0.0, 1.0, steps)[:, None]
     frames = np.concatenate([x[i] + (x[(i + 1) % count] - x[i]) * t for i in range(count)])
     intended = np.zeros((frames.shape[0], N_JOINTS))
     intended[:, 1] = 0.3
@@ -591,7 +592,7 @@ def test_fronts_of_a_session_are_non_dominated_and_the_summary_names_the_measure
     from retarget_cli.compare import compare_session, dominance, headline_labels
 
     problem = _sparse_problem()
-    result = compare_session(problem, 4.0, 2.0, widths=[0.5, 2.0, 8.0, 32.0], curvatures=[0.5, 2.0, 8.0])
+    result = compare_session(problem, 4.0, 2.0, widths=[0.5, 2.0, 8.0, 32.0], curvatures=[0.5, 2.0, 8.0], resamples=20)
     assert [m.label for m in result.metrics if m.role] == [
         spec.label for spec in result.rivals.specs()]
     assert headline_labels(result)[:3] == ["prior", "fixed-curvature c=2",
@@ -715,3 +716,34 @@ def test_runs_shorter_than_the_filter_window_are_left_out() -> None:
     out = smoothed_angles(X)
     assert np.isnan(out[:9]).all()
     np.testing.assert_allclose(out[9:], X[9:], atol=1e-9)
+
+
+def test_sensitivity_redraws_the_curve_under_each_setting_and_names_the_flips() -> None:
+    """Each (eta, lambda) curve re-matches its widths under its own settings (their achieved curvature is
+    fixed curvature's under those settings, within the 2 % contract) and the JSON's flips are exactly
+    the curvatures where the verdicts differ, read off the curves' points."""
+    from dataclasses import replace
+
+    from retarget_cli.compare import compare_session, sensitivity_settings, fixed_width_metric, train_method, \
+        achieved_curvature, offset_targets
+
+    assert sensitivity_settings((0.5, 1.0), (0.0, 0.2, 2.0)) == ((0.5, 0.0), (0.5, 0.2), (0.5, 2.0), (1.0, 0.0),
+                                                                  (1.0, 0.2))  # eta * lambda <= 1 only
+    problem = _sparse_problem(steps=60)
+    result = compare_session(problem, 4.0, 2.0, widths=[1.0, 4.0, 16.0], curvatures=[0.5, 2.0, 8.0], resamples=20,
+                             sensitivity=((0.5, 0.0), (1.0, 0.2)))
+    assert [(c.learning_rate, c.regularization) for c in result.sensitivity] == [(0.5, 0.0), (1.0, 0.2)]
+    for curve in result.sensitivity:
+        changed = replace(problem, settings=replace(problem.settings, learning_rate=curve.learning_rate,
+                                                    regularization=curve.regularization))
+        for point in curve.of("matched-curvature"):
+            fc = train_method(MethodSpec("fixed-curvature", curvature=point.curvature), changed.example_x,
+                              offset_targets(changed), changed.settings, snapshots=False)
+            kappa = achieved_curvature(fc.learner)
+            assert point.achieved_curvature == pytest.approx(kappa, rel=1e-9)
+            assert fixed_width_metric(changed, point.width, "max_curvature") == pytest.approx(kappa, rel=0.02)
+    flips = metrics_json(result)["sensitivity"]["flips"]
+    curves = (result.curve, *result.sensitivity)
+    for role, listed in flips.items():
+        flipping = [c for c in (0.5, 2.0, 8.0) if len({curve.verdict_at(role, c) for curve in curves}) > 1]
+        assert sorted({c for f in listed for c in (0.5, 2.0, 8.0) if f["low"] <= c <= f["high"]}) == flipping
