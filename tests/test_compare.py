@@ -454,6 +454,7 @@ def default_slugs(payload: dict) -> list[tuple[str, str]]:
     (["--out", "c.rrd", "--widths", "4,abc"], "--widths '4,abc'"),
     (["--out", "c.rrd", "--curvature=-1"], "--curvature: every value must be a finite number > 0"),
     (["--out", "no/such/folder/c.rrd"], "--out no/such/folder/c.rrd: cannot write there"),
+    (["--out", "c.rrd", "--resamples", "5"], "--resamples must be 10 or more, got 5"),
 ])
 def test_compare_kernels_bad_options_give_one_line_errors_and_no_output(tmp_path: Path, args, message) -> None:
     env = dict(os.environ, COLUMNS="200")

@@ -110,6 +110,10 @@ def run(
     from .paths import check_output
 
     check_output(out, "--out", "compare.rrd")
+    if resamples < 10:
+        raise RetargetError(f"--resamples must be 10 or more, got {resamples}")
+    if seed < 0:
+        raise RetargetError(f"--seed must be >= 0, got {seed}")
     say = console(json_out)
     config_option = config
     path, config, prior, trained_with = _defaults_from_model(model, session, config, prior)
@@ -133,10 +137,6 @@ def run(
         from .common import no_examples_error
 
         raise no_examples_error(path, inputs.session, "to compare kernels on")
-    if resamples < 10:
-        raise RetargetError(f"--resamples must be 10 or more, got {resamples}")
-    if seed < 0:
-        raise RetargetError(f"--seed must be >= 0, got {seed}")
     problem, used = build_problem(inputs, base, far_distance)
     others = tuple(pair for pair in sensitivity_settings()
                    if pair != (base.learning_rate, base.regularization)) if sensitivity else ()
