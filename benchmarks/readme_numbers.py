@@ -218,6 +218,45 @@ COMPARE_BENCHMARKS = (("herb_unnatural", "UP repair: a constant prior error, the
                       ("herb_unnatural_local", "a prior wrong only near the middle of the workspace"))
 
 
+@generator("compare-sensitivity")
+def compare_sensitivity_block() -> str:
+    """compare-kernels' matched curve on the UP sample at the sensitivity settings, on the default
+    (unextended) curvature grid: where the verdict holds and where it flips with eta and lambda."""
+    from retarget_cli.commands.common import load_inputs
+    from retarget_cli.commands.compare import build_problem
+    from retarget_cli.compare import (CURVE_ROLES, ROLE_WORDS, VERDICT_CODES, correction_sizes_of, matched_curve,
+                                      sensitivity_curves, sensitivity_settings, sweep_grids)
+    from retarget_cli.retargeter import TrainingSettings
+
+    inputs = load_inputs(README.parent / "sample_logs" / "herb_unnatural.mcap", None, None)
+    base = TrainingSettings.from_kernel_defaults(inputs.config.kernel)
+    problem, _ = build_problem(inputs, base)
+    grid = sweep_grids(correction_sizes_of(problem), base.width, base.curvature, problem.settings.max_width)
+    curvatures = grid.curvatures
+    others = tuple(pair for pair in sensitivity_settings() if pair != (base.learning_rate, base.regularization))
+    curves = (matched_curve(problem, curvatures), *sensitivity_curves(problem, curvatures, others))
+    names = [f"eta={c.learning_rate:g} lambda={c.regularization:g}" for c in curves]
+    lines = [f"`sample_logs/herb_unnatural.mcap`, the matched curve at the default grid's curvatures c = "
+             f"{curvatures[0]:g}-{curvatures[-1]:g} under each setting (FC lower / FW lower: the interval excludes "
+             "zero; -: no difference shown):", ""]
+    for role in CURVE_ROLES:
+        lines += [f"| matched on {ROLE_WORDS[role]}: c | " + " | ".join(names) + " |",
+                  "|---|" + "---|" * len(names)]
+        for c in curvatures:
+            lines.append(f"| {c:g} | " + " | ".join(VERDICT_CODES[curve.verdict_at(role, c)] for curve in curves) + " |")
+        lines.append("")
+    held = []
+    for role in CURVE_ROLES:
+        same = [(c, curves[0].verdict_at(role, c)) for c in curvatures
+                if len({curve.verdict_at(role, c) for curve in curves}) == 1]
+        said = ", ".join(f"c = {c:g} ({verdict})" for c, verdict in same) or "no curvature"
+        held.append(f"matched on {ROLE_WORDS[role]}: {said}")
+    lines.append(f"The same verdict under all {len(curves)} settings: " + "; ".join(held) + ". At every other "
+                 "curvature the verdict depends on the learning rate and regularisation (the summary of "
+                 "`--sensitivity` names those bands).")
+    return "\n".join(lines)
+
+
 @generator("compare")
 def compare_block() -> str:
     """compare-kernels on the benchmarks (defaults as the command's): headline rows, the matched
