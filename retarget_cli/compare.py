@@ -33,9 +33,16 @@ API (stable; ``retarget sweep`` and the oracle tests build on it; all pure numpy
   label, kind, width, curvature, role and the metrics of ``METRIC_DEFINITIONS`` as plain floats/ints
   (None where not measurable; JSON-able). Methods are independent: any block of specs may be
   evaluated separately with the same numbers.
-- ``compare_session(problem, width, curvature, ...)`` -> ``ComparisonResult``: the above plus the
-  headline rows (``HEADLINE_ROLES``), the Pareto fronts per family on each of ``FRONT_PLANES``
-  with which family dominates (``Dominance``) and the summary in words.
+- ``compare_session(problem, width, curvature, ..., resamples, seed, sensitivity)`` -> ``ComparisonResult``:
+  the above on the grids extended to both families' plateaus (``plateau_grids`` -> ``GridEnd`` per end),
+  the headline rows (``HEADLINE_ROLES``), the matched curve (``matched_curve`` -> ``MatchedCurve``: for
+  every swept curvature the widths matched on achieved curvature and on filtered peak offset acceleration,
+  the visited-error difference with a BCa bootstrap interval over the examples, verdicts per band
+  ``curve_bands``), the same curve under other learning settings (``sensitivity_curves``, ``verdict_flips``),
+  the Pareto fronts per family on each of ``FRONT_PLANES`` (``Dominance``, descriptive) and the summary.
+- Accelerations on filtered input: ``smoothed_angles`` (``ACCELERATION_FILTER``: Savitzky-Golay, 9 frames,
+  order 2, per run of defined frames), ``acceleration_profile``, ``peak_and_percentile``; ``rivals_at`` is
+  ``matched_rivals`` on the filtered input (its acceleration match is the filtered peak offset acceleration).
 - ``default_methods(widths, curvatures, batch_width)`` and ``compare_methods(problem, specs)``: the
   plain method list and evaluation, unchanged; the metric functions (``leave_one_out_errors``,
   ``peak_acceleration``, ``clamped_frames``, ``far_grid``, ``far_threshold``, ``mean_error``,
@@ -142,7 +149,8 @@ class MethodSpec:
     """One method of the comparison; ``width`` is w = 1/sigma^2 (1/rad^2), ``curvature`` is c.
 
     ``role`` is "" for an ordinary method (a sweep point, a baseline) or one of ``RIVAL_ROLES`` for a
-    fixed width computed to match the reference fixed curvature (its label says which).
+    fixed width computed to match the reference fixed curvature (its label says which). A rival with a
+    ``curvature`` is matched to that fixed curvature (``session_methods(..., curve_rivals=True)``).
     """
 
     kind: str
@@ -164,6 +172,8 @@ class MethodSpec:
     def label(self) -> str:
         if self.kind in ("fixed-width", "batch-ridge"):
             base = f"{self.kind} w={self.width:g}"
+            if self.role and self.curvature is not None:  # a matched curve's rival names the c it meets
+                return f"{base} ({RIVAL_ROLES[self.role]} to c={self.curvature:g})"
             return f"{base} ({RIVAL_ROLES[self.role]})" if self.role else base
         if self.kind == "fixed-curvature":
             return f"fixed-curvature c={self.curvature:g}"
@@ -853,12 +863,15 @@ def matched_rivals(problem: "ComparisonInput", curvature: float) -> Rivals:
 
 def session_methods(problem: "ComparisonInput", width: float, curvature: float,
                     widths: Sequence[float] | None = None, curvatures: Sequence[float] | None = None,
-                    batch_width: float | None = None, rivals: Rivals | None = None) -> list[MethodSpec]:
+                    batch_width: float | None = None, rivals: Rivals | None = None,
+                    curve_rivals: bool = False) -> list[MethodSpec]:
     """compare-kernels' methods for one session (the API ``retarget sweep`` builds on; pure numpy).
 
     The prior; the width sweep and the curvature sweep of ``sweep_grids`` (``width``/``curvature`` are
-    the reference w and c, always included); the matched rivals of ``c`` (``matched_rivals``, computed
+    the reference w and c, always included); the matched rivals of ``c`` (``rivals_at``, computed
     here unless given); the global offset; batch ridge at ``batch_width`` (default ``width``).
+    ``curve_rivals``: instead of ``c``'s two matched widths, those of every swept curvature, each
+    carrying the curvature it is matched to (``MethodSpec.curvature``): the matched curve as methods.
     Evaluate them with ``evaluate_methods`` (per-method dicts) or ``compare_session`` (with fronts).
     """
     grid = sweep_grids(correction_sizes_of(problem), width, curvature, problem.settings.max_width, widths, curvatures)
@@ -868,9 +881,18 @@ def session_methods(problem: "ComparisonInput", width: float, curvature: float,
     specs = [MethodSpec("prior")]
     specs += [MethodSpec("fixed-width", width=w) for w in w_list]
     specs += [MethodSpec("fixed-curvature", curvature=c) for c in c_list]
-    specs += rivals.specs()
+    if curve_rivals:
+        smooth = filtered_problem(problem)
+        for c in c_list:
+            found = rivals if c == float(curvature) else rivals_at(problem, c, smooth)
+            specs += [MethodSpec("fixed-width", width=m.width, curvature=c, role=role)
+                      for role, m in zip(CURVE_ROLES, (found.matched_curvature, found.matched_acceleration))
+                      if m.width is not None]
+        specs += [spec for spec in rivals.specs() if spec.role not in CURVE_ROLES]
+    else:
+        specs += rivals.specs()
     specs += [MethodSpec("global-offset"), MethodSpec("batch-ridge", width=float(batch_width or width))]
-    return specs
+    return list(dict.fromkeys(specs))
 
 
 def evaluate_methods(problem: "ComparisonInput", specs: Sequence[MethodSpec],

@@ -281,7 +281,7 @@ def compare_kernels_adapter(meta: dict[str, Any], arrays: dict[str, np.ndarray],
     if methods is None:
         w, c = float(meta["kernel"]["width"]), float(meta["kernel"]["curvature"])
         return tuple(MethodSetting(m.kind, m.width, m.curvature, m.role)
-                     for m in compare.session_methods(problem, w, c))
+                     for m in compare.session_methods(problem, w, c, curve_rivals=True))
     specs = [compare.MethodSpec(m.kind, m.width, m.curvature, m.role) for m in methods]
     keys = METRICS + ("curvature_bound",)
     return [{key: d.get(key) for key in keys} for d in compare.evaluate_methods(problem, specs)]
@@ -570,6 +570,8 @@ def method_group(row: dict[str, Any]) -> str:
         return str(row.get("method"))
     from .compare import RIVAL_ROLES
 
+    if row.get("curvature") is not None:  # a matched curve's rival: one group per curvature it meets
+        return f"{row.get('kind')} ({RIVAL_ROLES.get(role, role)} to c={float(row['curvature']):g})"
     return f"{row.get('kind')} ({RIVAL_ROLES.get(role, role)})"
 
 
@@ -857,7 +859,72 @@ def summarize(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
               for label in order if label != "prior"]
     paired += [_paired(m["method"], "matched fixed-width", m.pop("_pairs"), metric) for m in matched]
     return {"error_metric": metric, "rows": len(rows), "error_rows": len(rows) - len(good), "methods": methods,
-            "matched_curvature": matched, "paired_tests": paired}
+            "matched_curvature": matched, "paired_tests": paired, "matched_curve": matched_curve_across(cells, metric)}
+
+
+#: Resamples of the sessions (cells) behind the corpus matched curve's intervals, and their seed.
+SESSION_RESAMPLES = 2000
+SESSION_SEED = 0
+
+
+def matched_curve_across(cells: dict[tuple, dict[str, dict[str, Any]]], metric: str,
+                         resamples: int = SESSION_RESAMPLES, seed: int = SESSION_SEED,
+                         confidence: float = 0.95) -> dict[str, Any]:
+    """The matched curve across the corpus: per rival role and curvature ``c``, the cells holding both
+    fixed curvature ``c`` and the width matched to it there (a rival row whose ``curvature`` is ``c``,
+    ``compare.session_methods(..., curve_rivals=True)``), the paired differences of the ranking error
+    (fixed curvature - width), their mean with a percentile interval by bootstrap over the cells
+    (``resamples``, the generator seeded afresh per point), the cells where each is lower and the
+    two-sided sign test (scipy ``binomtest``, ties dropped); a verdict only where the interval excludes
+    zero (``compare.VERDICTS``), and the bands of consecutive curvatures with one verdict."""
+    from scipy.stats import binomtest
+
+    from .compare import CURVE_ROLES, VERDICTS, CurvePoint, _verdict, curve_bands
+
+    found: dict[tuple[str, float], list[tuple[float, float, float, float, float]]] = {}
+    for cell in cells.values():
+        references = {float(r["curvature"]): r for r in cell.values()
+                      if r["kind"] == "fixed-curvature" and not r.get("role") and _finite(r.get(metric))}
+        for r in cell.values():
+            if r["kind"] != "fixed-width" or r.get("role") not in CURVE_ROLES or r.get("curvature") is None:
+                continue
+            ref = references.get(float(r["curvature"]))
+            if ref is None or not _finite(r.get(metric)):
+                continue
+            found.setdefault((r["role"], float(r["curvature"])), []).append(
+                (float(ref[metric]), float(r[metric]), _nan(ref.get("max_curvature")),
+                 _nan(ref.get("peak_offset_acceleration_filtered")), 0.0))
+    tail = 100.0 * (1.0 - confidence) / 2.0
+    points, extra = [], []
+    for (role, c), values in sorted(found.items(), key=lambda item: (CURVE_ROLES.index(item[0][0]), item[0][1])):
+        a, b, kappa, accel, _ = (np.array(v) for v in zip(*values))
+        d = a - b
+        low = high = None
+        if d.size >= 2:
+            draws = np.random.default_rng(seed).integers(0, d.size, (resamples, d.size))
+            low, high = (float(v) for v in np.percentile(d[draws].mean(axis=1), [tail, 100.0 - tail]))
+        lower, higher = int((d < 0).sum()), int((d > 0).sum())
+        p = float(binomtest(lower, lower + higher, 0.5).pvalue) if lower + higher else None
+        points.append(CurvePoint(role, c, _median(kappa), _median(accel), None, None,
+                                 float(a.mean()), float(b.mean()), float(d.mean()), low, high,
+                                 _verdict(low, high) if d.size >= 2 else VERDICTS[2]))
+        extra.append({"sessions": int(d.size), "fixed_curvature_lower": lower, "fixed_width_lower": higher,
+                      "sign_test_p": p})
+    return {"metric": metric, "difference": "mean over cells of fixed curvature c minus the width matched to it",
+            "interval": f"{confidence:.0%} percentile bootstrap over cells ({resamples} resamples, seed {seed})",
+            "points": [{**{k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+                            for k, v in point.as_dict().items()}, **more} for point, more in zip(points, extra)],
+            "bands": {role: [band.as_dict() for band in curve_bands([p for p in points if p.role == role])]
+                      for role in CURVE_ROLES}}
+
+
+def _nan(value: Any) -> float:
+    return float(value) if _finite(value) else math.nan
+
+
+def _median(values: np.ndarray) -> float:
+    finite = values[np.isfinite(values)]
+    return float(np.median(finite)) if finite.size else math.nan
 
 
 def _quartiles(values: np.ndarray) -> dict[str, float | int | None]:

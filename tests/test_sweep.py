@@ -637,3 +637,43 @@ def test_the_local_cluster_gives_workers_one_blas_thread_and_keeps_their_logs_of
     assert environments == [dict.fromkeys(names, "1")]
     err = capfd.readouterr().err
     assert "distributed." not in err, err[:500]
+
+
+def test_the_corpus_matched_curve_by_hand():
+    """Per curvature the paired differences over sessions of fixed curvature c and the width matched to
+    it there: mean, a session-bootstrap interval recomputed here from the same seeded draws, the sign
+    test (scipy binomtest) and the verdict; and the bands of c."""
+    from scipy.stats import binomtest
+
+    from retarget_cli.sweep import SESSION_RESAMPLES, SESSION_SEED, summarize
+
+    def fc(session, c, err):
+        return {"session": session, "robot": "herb", "prior": "unnatural", "method": f"fixed-curvature c={c:g}",
+                "kind": "fixed-curvature", "width": None, "curvature": c, "role": "", "visited_error": err,
+                "max_curvature": 2 * c}
+
+    def rival(session, c, width, err):
+        return {"session": session, "robot": "herb", "prior": "unnatural", "kind": "fixed-width", "width": width,
+                "method": f"fixed-width w={width:g} (matched curvature to c={c:g})", "curvature": c,
+                "role": "matched-curvature", "visited_error": err, "max_curvature": 2 * c}
+
+    # c = 1: fixed curvature lower by 0.02-0.04 in all 5 sessions; c = 4: +-0.01 alternating (no difference)
+    lows = {"a": 0.02, "b": 0.03, "c": 0.04, "d": 0.02, "e": 0.03}
+    rows = []
+    for i, (s, gap) in enumerate(lows.items()):
+        rows += [fc(s, 1.0, 0.2), rival(s, 1.0, 1.5 + i, 0.2 + gap)]
+        rows += [fc(s, 4.0, 0.3), rival(s, 4.0, 6.0 + i, 0.3 + (0.01 if i % 2 else -0.01))]
+    curve = summarize(rows)["matched_curve"]
+    points = {p["curvature"]: p for p in curve["points"] if p["role"] == "matched-curvature"}
+    for c, d in ((1.0, -np.array(list(lows.values()))), (4.0, np.array([0.01, -0.01, 0.01, -0.01, 0.01]))):
+        p = points[c]
+        assert p["sessions"] == 5 and p["difference"] == pytest.approx(d.mean())
+        draws = np.random.default_rng(SESSION_SEED).integers(0, 5, (SESSION_RESAMPLES, 5))
+        assert (p["low"], p["high"]) == pytest.approx(tuple(np.percentile(d[draws].mean(axis=1), [2.5, 97.5])))
+        below, above = int((d < 0).sum()), int((d > 0).sum())
+        assert (p["fixed_curvature_lower"], p["fixed_width_lower"]) == (below, above)
+        assert p["sign_test_p"] == pytest.approx(binomtest(below, below + above, 0.5).pvalue)
+    assert points[1.0]["verdict"] == "fixed curvature lower" and points[4.0]["verdict"] == "no difference shown"
+    assert [(b["low"], b["high"], b["verdict"]) for b in curve["bands"]["matched-curvature"]] == [
+        (1.0, 1.0, "fixed curvature lower"), (4.0, 4.0, "no difference shown")]
+    assert curve["bands"]["matched-acceleration"] == []

@@ -421,6 +421,12 @@ def _markdown(result: Any, methods: tuple[tuple[str, str], ...], provenance: dic
     lines += table(first, [row[:6] for row in rows]) + [""]
     lines += table(second, [row[:1] + row[6:] for row in rows])
     lines += ["", "## Sweeps and fronts", ""] + table(SWEEP_COLUMNS, sweep_rows(result))
+    if result.curve is not None:
+        from ..compare import CURVE_COLUMNS, curve_rows
+
+        lines += ["", "## Matched curve", "", "Visited error of fixed curvature c minus the fixed width matched to it, "
+                  f"{result.curve.confidence:.0%} BCa bootstrap interval over the examples "
+                  f"({result.curve.resamples} resamples):", ""] + table(CURVE_COLUMNS, curve_rows(result.curve))
     lines += ["", "## Definitions", ""] + [f"- **{k}**: {v}" for k, v in METRIC_DEFINITIONS.items()]
     lines += ["", "## Colours", "", legend_markdown(methods), "",
               f"{provenance['tool']}, config {provenance['config']['label']} ({provenance['config']['sha256'][:12]}), "
