@@ -154,6 +154,10 @@ def study_block() -> str:
         s = a.success[c]
         return f"{100 * s.mean:.0f} [{100 * s.low:.0f}, {100 * s.high:.0f}]"
 
+    def by_user(a, c):
+        s = a.success_by_user[c]
+        return f"{100 * s.mean:.0f} [{100 * s.low:.0f}, {100 * s.high:.0f}]"
+
     def examples(a, c):
         v = a.examples[c]
         return f"{v.min()}-{v.max()}, mean {v.mean():.1f}"
@@ -168,6 +172,7 @@ def study_block() -> str:
         ("UP examples per user", paper["up_examples"], examples(fw, "UP trained"), examples(fc, "UP trained")),
         ("NP examples per user", "-", examples(fw, "NP trained"), examples(fc, "NP trained")),
         *[(f"success {c} (%, Wilson 95%)", "-", success(fw, c), success(fc, c)) for c in sim.CONDITIONS],
+        *[(f"success {c} (%, users resampled, 95%)", "-", by_user(fw, c), by_user(fc, c)) for c in sim.CONDITIONS],
         ("training effect (points)", f"about +{paper['training_effect_points']:.0f}",
          f"{100 * fw.training_effect:+.1f}", f"{100 * fc.training_effect:+.1f}"),
         ("prior-quality effect (points)", f"about +{paper['prior_effect_points']:.0f}",
@@ -181,7 +186,10 @@ def study_block() -> str:
     lines += ["| " + " | ".join(row) + " |" for row in rows]
     failures = ", ".join(f"{name} {100 * fw.outcomes['UP'][name]:.0f}%" for name in sim.OUTCOMES[1:])
     poor = sum(op.poor_proprioception for op in data.operators)
-    lines += ["", f"Untrained UP attempts failed by: {failures}. Operators with poor proprioception: {poor} of "
+    lines += ["", f"Wilson intervals pool the {data.targets.shape[1]} attempts of each of the {len(data.operators)} users "
+              "as if independent; the rows with users resampled treat each user's rate as one value (2,000 "
+              "resamples, seed 0), but with this few users a bootstrap is itself too narrow: read neither as "
+              "a guarantee.", f"Untrained UP attempts failed by: {failures}. Operators with poor proprioception: {poor} of "
               f"{len(data.operators)}.", "", "The paper's statistics recomputed from its own numbers:", "",
               "| quantity | reported | recomputed | verdict |", "|---|---|---|---|"]
     checks = paper_checks(users=paper["users"], p_reported=paper["non_inferiority_p"],

@@ -63,8 +63,8 @@ import numpy as np
 from .config import KernelDefaults, PriorSpec, RobotConfig
 from .learner import OffsetLearner, make_policy
 from .study_stats import (
-    AnovaTable, ExactNonInferiority, MeanInterval, NonInferiority, exact_non_inferiority, mean_interval,
-    non_inferiority, rm_anova_two_way, wilson_interval,
+    AnovaTable, ExactNonInferiority, MeanInterval, NonInferiority, cluster_bootstrap_mean, exact_non_inferiority,
+    mean_interval, non_inferiority, rm_anova_two_way, wilson_interval,
 )
 
 CONDITIONS: tuple[str, ...] = ("NP", "NP trained", "UP", "UP trained")
@@ -893,6 +893,9 @@ class KernelAnalysis:
     unfocused_correction: dict[str, float]  # mean over examples of the largest |a| in joints not focused on (rad)
     exact: tuple[ExactNonInferiority, ExactNonInferiority] | None = None  # sign-flip tests, same pairs
     outcomes: dict[str, dict[str, float]] | None = None  # condition -> OUTCOMES -> fraction of attempts
+    # Per condition, users resampled (study_stats.cluster_bootstrap_mean): attempts are clustered by user.
+    success_by_user: dict[str, MeanInterval] | None = None  # mean of per-user success rates
+    time_by_user: dict[str, MeanInterval] | None = None  # mean of per-user mean times (s), interval > 0
 
     @property
     def headline(self) -> ExactNonInferiority | NonInferiority:
@@ -946,6 +949,8 @@ def analyse(data: StudyData) -> tuple[KernelAnalysis, ...]:
                 exact_non_inferiority(rates[:, 3], rates[:, 1], treatment_name="UP trained", reference_name="NP trained"),
             ),
             outcomes=outcomes,
+            success_by_user={c: cluster_bootstrap_mean(rates[:, i]) for i, c in enumerate(CONDITIONS)},
+            time_by_user={c: cluster_bootstrap_mean(user_times[:, i]) for i, c in enumerate(CONDITIONS)},
         ))
     return tuple(out)
 
@@ -1029,7 +1034,11 @@ def to_json(data: StudyData, analyses: tuple[KernelAnalysis, ...]) -> dict:
     for a in analyses:
         kernels[a.kernel] = {
             "conditions": {c: {"success": {**interval(a.success[c]), "interval": "Wilson, pooled attempts"},
+                               "success_by_user": {**interval(a.success_by_user[c]),
+                                                   "interval": "percentile bootstrap over users"},
                                "time_s": interval(a.time_s[c]),
+                               "time_s_by_user": {**interval(a.time_by_user[c]),
+                                                  "interval": "percentile bootstrap over users"},
                                "touched_table": a.touched_table[c]} for c in CONDITIONS},
             "success_per_user": {c: a.success_rates[:, i] for i, c in enumerate(CONDITIONS)},
             "anova": {"factors": [a.anova.factor_a, a.anova.factor_b], "n_subjects": a.anova.n_subjects,

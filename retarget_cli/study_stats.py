@@ -218,6 +218,29 @@ def mean_interval(values: np.ndarray, level: float = 0.95) -> MeanInterval:
     return MeanInterval(mean, mean - half, mean + half, int(v.size))
 
 
+#: Resamples of the users behind ``cluster_bootstrap_mean`` and their seed.
+CLUSTER_RESAMPLES = 2000
+CLUSTER_SEED = 0
+
+
+def cluster_bootstrap_mean(per_user: np.ndarray, level: float = 0.95, resamples: int = CLUSTER_RESAMPLES,
+                           seed: int = CLUSTER_SEED) -> MeanInterval:
+    """Mean over users of one value per user (a success rate over its attempts, a mean time) and its
+    percentile interval by bootstrap over users: attempts are clustered by user, so users, not
+    attempts, are resampled (``resamples`` draws of the finite users with replacement, generator seeded
+    with ``seed``). The interval lies within the users' range (a time interval stays above zero). NaN
+    bounds with fewer than two users."""
+    v = np.asarray(per_user, dtype=float)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return MeanInterval(float("nan"), float("nan"), float("nan"), 0)
+    if v.size < 2:
+        return MeanInterval(float(v.mean()), float("nan"), float("nan"), int(v.size))
+    means = v[np.random.default_rng(seed).integers(0, v.size, (resamples, v.size))].mean(axis=1)
+    low, high = np.percentile(means, [50.0 * (1.0 - level), 50.0 * (1.0 + level)])
+    return MeanInterval(float(v.mean()), float(low), float(high), int(v.size))
+
+
 # ----------------------------------------------------------------------------- exact tests and intervals
 
 EXACT_MAX_N = 16  # up to this many pairs every sign arrangement is enumerated (65,536 rows)

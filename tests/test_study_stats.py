@@ -276,3 +276,24 @@ def test_unusable_input_is_refused_with_the_whole_message(index: int) -> None:
     with pytest.raises(ValueError) as caught:
         call()
     assert str(caught.value) == message
+
+
+def test_cluster_bootstrap_resamples_users_not_attempts():
+    """The mean of per-user values and the percentile interval of the means of users drawn with
+    replacement (the same seeded draws recomputed here); it stays within the users' range, so a time
+    interval stays above zero, and it is wider than a Wilson interval that pools clustered attempts
+    would be when users differ (here 3 users always succeed and 3 never do)."""
+    from retarget_cli.study_stats import CLUSTER_RESAMPLES, CLUSTER_SEED, cluster_bootstrap_mean, wilson_interval
+
+    times = np.array([0.8, 1.2, np.nan, 3.5, 2.0])
+    found = cluster_bootstrap_mean(times)
+    kept = times[np.isfinite(times)]
+    draws = np.random.default_rng(CLUSTER_SEED).integers(0, 4, (CLUSTER_RESAMPLES, 4))
+    low, high = np.percentile(kept[draws].mean(axis=1), [2.5, 97.5])
+    assert (found.mean, found.low, found.high, found.n) == pytest.approx((kept.mean(), low, high, 4))
+    assert 0.8 <= found.low <= found.high <= 3.5
+    rates = np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])  # 3 attempts each: 9 of 18 pooled
+    clustered, pooled = cluster_bootstrap_mean(rates), wilson_interval(9, 18)
+    assert clustered.high - clustered.low > pooled.high - pooled.low
+    one = cluster_bootstrap_mean(np.array([0.5]))
+    assert one.mean == 0.5 and np.isnan(one.low) and np.isnan(one.high)
