@@ -175,7 +175,7 @@ def joint_velocity_limits(config: RobotConfig) -> np.ndarray:
     Read after ``check_urdf`` has validated the file; a velocity that is not a number is a one-line error.
     """
     check_urdf(config)
-    joints = _named_elements(_strict_xml(config.urdf), "joint", config.urdf)
+    joints = _named_elements(_strict_xml(config.urdf, urdf_text(config)), "joint", config.urdf)
     speeds = np.full(len(config.arm_joints), np.inf)
     for i, name in enumerate(config.arm_joints):
         limit = joints[name].find("limit")
