@@ -3,18 +3,18 @@
 Each command is defined in ``retarget_cli/commands/<name>.py`` and listed in ``COMMANDS``; a
 command's module is imported only when that command is used (and those modules import heavy
 libraries, rerun, yourdfpy, trimesh, scipy, only inside the command body), so ``retarget --help``
-stays fast. A ``RetargetError`` becomes one line on stderr and exit code 2.
+stays fast. A ``RetargetError`` becomes one line on stderr and exit code 2; SIGINT and SIGTERM
+stop with ``error: interrupted`` (``interrupts``).
 """
 
 from __future__ import annotations
 
 import signal
 import sys
-import threading
 
 import typer
 
-from . import __version__
+from . import __version__, interrupts
 from .errors import RetargetError
 
 #: name -> (module in retarget_cli.commands, one-line help, name of the module's epilog or None).
@@ -124,50 +124,62 @@ def main(argv: list[str] | None = None) -> None:
     missing argument), which typer's standalone mode would print as a multi-line box. Typer runs
     non-standalone, so ``--help`` and ``typer.Exit`` come back as an exit code; success returns
     normally, so ``main()`` can be called in-process.
+
+    SIGINT and SIGTERM stop the command with ``error: interrupted`` and exit code 130 or 143,
+    whatever the command did with the exception (``interrupts``); a closed stdout stops the
+    printing, not the work.
     """
-    previous = _exit_on_sigterm()
+    restore_signals = interrupts.install()
+    restore_streams = interrupts.tolerate_closed_pipes()
     try:
-        code = app(args=argv, standalone_mode=False)
-    except KeyboardInterrupt:  # Ctrl-C: outputs being written are removed on the way out (fileio)
-        print("error: interrupted", file=sys.stderr)
-        sys.exit(130)
-    except RetargetError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        sys.exit(2)
-    except typer.TyperException as exc:  # click's ClickException/UsageError (vendored in typer)
-        sys.exit(_usage_error(exc))
-    except typer.Abort:
-        print("error: aborted", file=sys.stderr)
-        sys.exit(1)
+        try:
+            code = _run(argv)
+        except BaseException:
+            if interrupts.received() is None:
+                raise
+        signum = interrupts.received()
+        if signum is not None:
+            interrupts.ignore_further()  # stopping now: a second Ctrl-C must not cut the message short
+            name = "" if signum == signal.SIGINT else f" ({signal.Signals(signum).name})"
+            print(f"error: interrupted{name}", file=sys.stderr)
+            code = 128 + signum
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
-    if isinstance(code, int) and code != 0:
+        restore_streams()
+        restore_signals()
+    if code != 0:
         sys.exit(code)
 
 
-def _exit_on_sigterm() -> object | None:
-    """Make SIGTERM (``kill``, a scheduler's timeout) exit like Ctrl-C, through the ``finally`` blocks
-    that remove partial outputs (``fileio.atomic_output``), instead of dying mid-write. Returns the
-    previous handler (restored when ``main`` returns), or None where handlers cannot be set (not the
-    main thread)."""
-    if threading.current_thread() is not threading.main_thread():
-        return None
-
-    def terminate(signum: int, frame: object) -> None:
-        print("error: terminated (SIGTERM)", file=sys.stderr)
-        raise SystemExit(128 + signum)
-
+def _run(argv: list[str] | None) -> int:
+    """The app's exit code; user errors printed as one line (none while an interrupt is pending:
+    a swallowed Ctrl-C can surface as any error)."""
     try:
-        return signal.signal(signal.SIGTERM, terminate)
-    except (ValueError, OSError):
-        return None
+        code = app(args=argv, standalone_mode=False)
+        interrupts.check()
+    except KeyboardInterrupt:  # Ctrl-C: outputs being written are removed on the way out (fileio)
+        if interrupts.received() is not None:
+            raise  # main says so, with the signal's exit code
+        print("error: interrupted", file=sys.stderr)  # no handler (not the main thread): Python's own
+        return 128 + signal.SIGINT
+    except RetargetError as exc:
+        interrupts.check()
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except typer.TyperException as exc:  # click's ClickException/UsageError (vendored in typer)
+        interrupts.check()
+        return _usage_error(exc)
+    except typer.Abort:
+        interrupts.check()
+        print("error: aborted", file=sys.stderr)
+        return 1
+    return code if isinstance(code, int) else 0
 
 
 def _usage_error(exc: typer.TyperException) -> int:
     """Print a usage error as one line naming the command and where to look; return its exit code."""
     ctx = getattr(exc, "ctx", None)
-    if type(exc).__name__ == "NoArgsIsHelpError":  # typer printed the help while raising it
+    if type(exc).__name__ == "NoArgsIsHelpError":  # bare `retarget`: the help, as click shows it (stderr, 2)
+        exc.show()
         return 2
     where = f"{ctx.command_path}: " if ctx is not None else ""
     hint = f" (see '{ctx.command_path} --help')" if ctx is not None else ""

@@ -1,6 +1,8 @@
 """Terminal output shared by the commands: tables, progress bars, JSON.
 
 Tables and progress go to stderr when ``--json`` sends JSON to stdout, so scripts can pipe it.
+Printing is a safe point for a stop signal: a Ctrl-C that a library swallowed earlier stops the
+command at its next line of output or progress step (``interrupts.check``).
 """
 
 from __future__ import annotations
@@ -17,6 +19,8 @@ from typing import Any, TypeVar
 from rich.console import Console, ConsoleDimensions
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
+
+from . import interrupts
 
 T = TypeVar("T")
 
@@ -44,6 +48,10 @@ class PageConsole(Console):
         if self.is_terminal:
             return ConsoleDimensions(shutil.get_terminal_size().columns, height)
         return ConsoleDimensions(OFF_TERMINAL_WIDTH, height)
+
+    def print(self, *objects: Any, **kwargs: Any) -> None:
+        interrupts.check()  # a swallowed Ctrl-C stops the command here, not after minutes more work
+        super().print(*objects, **kwargs)
 
 
 stdout = PageConsole()
@@ -130,6 +138,7 @@ def progress(items: Iterable[T], total: int | None, description: str, json_mode:
     with bar:
         task = bar.add_task(description, total=total)
         for item in items:
+            interrupts.check()
             yield item
             bar.advance(task)
 
@@ -147,6 +156,7 @@ def config_label(config: Any) -> str:
 
 def emit_json(payload: Any) -> None:
     """Print ``payload`` as JSON on stdout (NaN becomes null, numpy values become numbers)."""
+    interrupts.check()
     print(json.dumps(_jsonable(payload), indent=2, sort_keys=False))
 
 

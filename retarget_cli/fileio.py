@@ -2,7 +2,8 @@
 
 Guarantee: a target path either keeps its previous content or holds the complete new content;
 an error (or Ctrl-C, or SIGTERM: ``cli.main`` turns it into an exit) during writing leaves no
-partial file behind. A process killed outright (SIGKILL, power loss) cannot clean up: its partial
+partial file behind, and once a stop signal came (``interrupts.received``, even one a library
+swallowed) no output is opened or renamed into place. A process killed outright (SIGKILL, power loss) cannot clean up: its partial
 file is named ``.<target>.<pid>@<host>-<random>.partial``, and the first write of a later run into
 the same folder removes such files whose process (on this host) is gone, or that are older than a
 day (``remove_stale_partials``).
@@ -20,6 +21,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from . import interrupts
 from .errors import RetargetError
 
 #: A partial file of this tool: ``.<target name>.<pid>@<host>-<mkstemp random>.partial``.
@@ -97,6 +99,7 @@ def remove_stale_partials(folder: str | os.PathLike[str], now: float | None = No
 def atomic_output(target: str | os.PathLike[str]) -> Iterator[Path]:
     """Yield a temporary path beside ``target``; rename it onto ``target`` if the block succeeds."""
     target = Path(target)
+    interrupts.check()
     parent = output_folder(target)
     key = os.path.abspath(parent)
     if key not in _CLEANED:
@@ -114,6 +117,7 @@ def atomic_output(target: str | os.PathLike[str]) -> Iterator[Path]:
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)
+        interrupts.check()  # a Ctrl-C swallowed while the content was made: not renamed into place
         os.replace(tmp, target)
     except BaseException:
         tmp.unlink(missing_ok=True)

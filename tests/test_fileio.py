@@ -62,12 +62,15 @@ from retarget_cli import fileio  # noqa: E402
 
 _WRITER = """
 import sys, time
-from retarget_cli import cli, fileio
-cli._exit_on_sigterm()
-with fileio.atomic_output(sys.argv[1]) as tmp:
-    tmp.write_bytes(b"half")
-    print(tmp.name, flush=True)
-    time.sleep(60)
+from retarget_cli import fileio, interrupts
+interrupts.install()
+try:
+    with fileio.atomic_output(sys.argv[1]) as tmp:
+        tmp.write_bytes(b"half")
+        print(tmp.name, flush=True)
+        time.sleep(60)
+except KeyboardInterrupt:
+    sys.exit(128 + interrupts.received())
 """
 
 

@@ -57,7 +57,7 @@ def run(
     strict: bool = strict_option(SWEEP_STRICT_HELP),
 ) -> None:
     """Run compare-kernels over a corpus of sessions as Dask tasks; write one Parquet table."""
-    from .. import sweep
+    from .. import interrupts, sweep
     from ..console import console, emit_json
     from .paths import check_output, make_folder
 
@@ -73,14 +73,19 @@ def run(
     where = scheduler or f"local cluster of {n_workers} worker process{'es' if n_workers > 1 else ''}"
     say = console(json_out)
     say.print(f"sweep: {len(sessions)} session file(s) on {where}; cache {cache_dir}", markup=False)
-    client, cluster = sweep.connect(scheduler, n_workers)
+    client = cluster = None
     try:
+        # Started and closed whole (a Ctrl-C waits for it), its workers never seeing the terminal's Ctrl-C.
+        with interrupts.deferred(), interrupts.signals_blocked():
+            client, cluster = sweep.connect(scheduler, n_workers)
         with _Bars() as bars:
             result = sweep.run_sweep(client, sessions, the_grid, cache_dir, bars.callbacks(), strict)
     finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        with interrupts.deferred():
+            if client is not None:
+                client.close()
+            if cluster is not None:
+                cluster.close()
     provenance = {**result.provenance, "scheduler": scheduler or "local", "cache": str(cache_dir)}
     tab = sweep.table(result.rows, {**result.provenance})
     sweep.write_parquet(out, tab)
