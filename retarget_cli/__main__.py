@@ -16,7 +16,7 @@ def main() -> None:
     except KeyboardInterrupt:
         signum = interrupts.received() or 2
         interrupts.ignore_further()
-        print("error: interrupted", file=sys.stderr)
+        print(interrupts.message(signum), file=sys.stderr)
         sys.exit(128 + signum)
     try:
         cli_main()

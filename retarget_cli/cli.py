@@ -140,8 +140,7 @@ def main(argv: list[str] | None = None) -> None:
         signum = interrupts.received()
         if signum is not None:
             interrupts.ignore_further()  # stopping now: a second Ctrl-C must not cut the message short
-            name = "" if signum == signal.SIGINT else f" ({signal.Signals(signum).name})"
-            print(f"error: interrupted{name}", file=sys.stderr)
+            print(interrupts.message(signum), file=sys.stderr)
             code = 128 + signum
     finally:
         restore_streams()

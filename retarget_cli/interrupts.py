@@ -86,6 +86,11 @@ def install() -> Callable[[], None]:
     return restore
 
 
+def message(signum: int) -> str:
+    """The line a stopped command prints: ``error: interrupted`` (``(SIGTERM)`` added for SIGTERM)."""
+    return "error: interrupted" + ("" if signum == signal.SIGINT else f" ({signal.Signals(signum).name})")
+
+
 def ignore_further() -> None:
     """Ignore the stop signals from now on (the command is already stopping); ``install``'s
     restore function puts the previous handlers back."""
