@@ -8,6 +8,9 @@ folder). Outputs: a command that runs for seconds or minutes must not fail at th
 ``check_output`` raises a one-line ``RetargetError`` naming the option and the path; it probes the
 folder by creating (and removing) a temporary file there, since ``os.access`` says "writable" to
 root on read-only or special file systems. The writing itself stays with ``fileio.atomic_output``.
+An output's name must end with the extension of what is written (``OUTPUT_KINDS``): other tools
+and the Rerun viewer recognise a file by it, so ``replay --out run.mp4`` (a Rerun recording) or
+``sweep --out results.csv`` (Parquet) is refused before the work, naming the extension expected.
 """
 
 from __future__ import annotations
@@ -47,11 +50,22 @@ def bundled_sample_fallback(session: Path | None) -> Path | None:
     return bundled
 
 
+#: What a file written by ``retarget`` holds, by the extension it must carry (``.yml`` too for YAML).
+OUTPUT_KINDS = {".rrd": "a Rerun recording", ".mcap": "an MCAP session log", ".yaml": "a YAML model file",
+                ".parquet": "a Parquet table"}
+_ALSO = {".yml": ".yaml"}
+
+
 def check_output(target: Path | None, option: str, example: str = "out") -> None:
-    """Fail now, in one line, if ``target`` (a file to write) cannot be written; None is no output."""
+    """Fail now, in one line, if ``target`` (a file to write) cannot be written; None is no output.
+
+    ``example`` is the file name suggested when ``target`` is a folder (``run.rrd``); its extension,
+    when it has one of ``OUTPUT_KINDS``, is what the file written holds, and ``target`` must end with it.
+    """
     if target is None:
         return
     target = Path(target)
+    _check_extension(target, option, Path(example).suffix)
     folder = output_folder(target, option, example)
     try:
         fd, probe = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".probe", dir=folder)
@@ -59,6 +73,20 @@ def check_output(target: Path | None, option: str, example: str = "out") -> None
         raise RetargetError(f"{option} {target}: cannot write in folder {folder} ({exc.strerror})") from None
     os.close(fd)
     os.unlink(probe)
+
+
+def _check_extension(target: Path, option: str, expected: str) -> None:
+    if expected not in OUTPUT_KINDS:
+        return
+    suffix = target.suffix.lower()
+    if _ALSO.get(suffix, suffix) == expected:
+        return
+    from ..errors import clipped
+
+    name = clipped(str(target), 200)
+    found = f"ends in {clipped(target.suffix, 40)}" if target.suffix else "has no extension"
+    raise RetargetError(f"{option} {name}: {found}, but {option} writes {OUTPUT_KINDS[expected]}; give a name "
+                        f"ending in {expected}, e.g. {target.with_suffix(expected).name if target.name else 'out' + expected}")
 
 
 def make_folder(folder: Path, option: str) -> None:
