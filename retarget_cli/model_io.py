@@ -11,7 +11,8 @@ Guarantees:
 - Self-contained: the prior is stored by content (a linear prior's matrix and bias; a model used as
   prior with its own prior and terms, recursively), so a model loads without its config or log.
 - ``load_model`` checks ``schema``/``version`` and every key it needs and refuses anything else
-  with one RetargetError line naming the file and the key. ``check_robot`` refuses a model made
+  (a top-level key that is not in ``TOP_LEVEL_KEYS``; a key given twice, by ``safe_yaml``) with
+  one RetargetError line naming the file and the key. ``check_robot`` refuses a model made
   for another robot (replay calls it).
 
 Layout (top-level keys, in this order): ``schema``, ``version``, ``robot`` (config name, path,
@@ -44,7 +45,7 @@ import yaml  # writing only; files are read through safe_yaml (bounded)
 
 from . import __version__
 from .config import OPERATOR_ANGLES, RobotConfig
-from .errors import RetargetError, short_repr
+from .errors import RetargetError, clipped, short_repr
 from .fileio import atomic_output, sha256_of_file
 from .learner import FixedCurvature, FixedWidth, OffsetLearner
 from .priors import LinearPrior, ModelPrior, Prior
@@ -65,6 +66,9 @@ from .retargeter import (
 
 SCHEMA = "retarget.model"
 VERSION = 1
+#: The top-level keys of a model file, in the order written; ``load_model`` refuses any other.
+TOP_LEVEL_KEYS = ("schema", "version", "robot", "prior", "training", "offset", "examples", "snapshots", "report",
+                  "summary", "provenance")
 
 _HEADER = (
     "# retarget model: f(x) = prior(x) + o(x), o(x) = sum_i a_i exp(-0.5 w_i ||x - x_i||^2)\n"
@@ -326,7 +330,7 @@ class _Reader:
         self.path = path
 
     def fail(self, key: str, problem: str) -> RetargetError:
-        return RetargetError(f"{self.path}: '{key}' {problem}")
+        return RetargetError(f"{clipped(str(self.path))}: '{clipped(str(key), 120)}' {problem}")
 
     def get(self, mapping: Any, key: str, prefix: str = "", kind: type | tuple[type, ...] | None = None,
             optional: bool = False) -> Any:
@@ -394,6 +398,10 @@ def load_model(path: str | os.PathLike[str]) -> Model:
     version = doc.get("version")
     if version != VERSION:
         raise r.fail("version", f"is {short_repr(version)}; this tool reads version {VERSION}")
+    unknown = [key for key in doc if key not in TOP_LEVEL_KEYS]
+    if unknown:  # a misspelt or foreign key would otherwise be dropped in silence
+        raise RetargetError(f"{clipped(str(path))}: {short_repr(unknown[0])} is not a key of a model file; "
+                            f"valid: {', '.join(TOP_LEVEL_KEYS)}")
     robot_raw = r.get(doc, "robot", kind=dict)
     joint_names = _names(r, r.get(robot_raw, "joint_names", "robot.", kind=list), "robot.joint_names")
     inputs = tuple(r.get(robot_raw, "inputs", "robot.", kind=list))
@@ -452,7 +460,7 @@ def _read_settings(r: _Reader, raw: dict[str, Any]) -> TrainingSettings:
     try:
         return TrainingSettings(**raw)
     except (RetargetError, TypeError) as exc:
-        raise RetargetError(f"{r.path}: 'training' is invalid ({exc})") from None
+        raise RetargetError(f"{r.path}: 'training' is invalid ({clipped(str(exc))})") from None
 
 
 def _read_policy(r: _Reader, raw: dict[str, Any], prefix: str) -> FixedWidth | FixedCurvature:
@@ -494,7 +502,7 @@ def _learner_from_terms(r: _Reader, prefix: str, policy: FixedWidth | FixedCurva
         return OffsetLearner.from_terms(centres, coefficients, widths, policy, learning_rate=learning_rate,
                                         regularization=regularization, budget=budget)
     except (RetargetError, ValueError) as exc:
-        raise RetargetError(f"{r.path}: '{prefix.rstrip('.')}' cannot be rebuilt ({exc})") from None
+        raise RetargetError(f"{r.path}: '{prefix.rstrip('.')}' cannot be rebuilt ({clipped(str(exc))})") from None
 
 
 def _read_prior(r: _Reader, raw: dict[str, Any], prefix: str, joint_names: tuple[str, ...]) -> Prior:
@@ -581,7 +589,7 @@ def _read_snapshots(r: _Reader, raw: Any, offset_raw: dict[str, Any], final: Off
         return snapshots_from_history(np.asarray(times, dtype=np.int64), np.asarray(numbers, dtype=int),
                                       history, final)
     except (RetargetError, ValueError) as exc:
-        raise RetargetError(f"{r.path}: 'snapshots' cannot be rebuilt ({exc})") from None
+        raise RetargetError(f"{r.path}: 'snapshots' cannot be rebuilt ({clipped(str(exc))})") from None
 
 
 def _read_rows(r: _Reader, raw: list[Any]) -> tuple[ExampleRow, ...]:

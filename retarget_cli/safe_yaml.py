@@ -10,6 +10,8 @@ built from the file:
 - text must be UTF-8 (the line of the first bad byte is named);
 - anchors and aliases are refused: the project's files are written without them, and an alias
   is how a small file expands into billions of values ("billion laughs");
+- a key given twice in one mapping is refused, naming the key and both lines (PyYAML keeps the
+  last one in silence; keys that compare equal, ``1`` and ``1.0``, count as the same key);
 - nesting depth (``max_depth``; libyaml's own limit is 1000, deep enough to overflow Python's
   recursion in later code), entries per sequence or mapping (``max_items``) and characters per
   scalar (``max_string``);
@@ -34,7 +36,7 @@ import yaml
 from yaml.constructor import SafeConstructor
 from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
-from .errors import RetargetError, clipped
+from .errors import RetargetError, clipped, short_repr
 
 _LOADER = getattr(yaml, "CSafeLoader", None) or yaml.SafeLoader
 #: True when libyaml does the parsing (the fast path; pure Python is about 7x slower).
@@ -204,10 +206,21 @@ class _Builder:
             for index in range(0, len(slots), 2):
                 k = slots[index]
                 try:
+                    if k in mapping:
+                        raise self.duplicate(node, slots, index)
                     mapping[k] = slots[index + 1]
                 except TypeError:
                     raise self.fail(node, f"has a mapping key that cannot be used ({type(k).__name__})") from None
         return result[0]
+
+    def duplicate(self, node: MappingNode, slots: list[Any], index: int) -> RetargetError:
+        """A key given twice in one mapping (PyYAML keeps the last in silence): both lines named."""
+        key = slots[index]
+        first = next(i for i in range(0, index, 2) if slots[i] == key)
+        line = node.value[index // 2][0].start_mark.line + 1
+        first_line = node.value[first // 2][0].start_mark.line + 1
+        return RetargetError(f"{self.where}: {self.what} has the key {short_repr(key)} twice, at lines {first_line} "
+                             f"and {line}; give each key once")
 
     def scalar(self, node: ScalarNode) -> Any:
         value = node.value

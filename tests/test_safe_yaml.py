@@ -252,3 +252,70 @@ def test_deeply_nested_json_message_is_a_decode_error():  # was RecursionError i
         with pytest.raises(decoders.DecodeError) as info:
             decoders.json_skeleton(payload)
         assert str(info.value) == "invalid JSON (nested deeper than 1024 levels)"
+
+
+# ----------------------------------------------------------------------------- strictness (issue 20)
+
+
+def _duplicate_files(tmp_path: Path, model_text: str) -> dict[str, tuple[Path, object, str, int, int]]:
+    """One file of each kind with one key given twice: kind -> (path, loader, key, first line, second line)."""
+    from retarget_cli.logs.examples_file import read_examples_file
+    from retarget_cli.study_config import load_study_parameters
+    from retarget_cli.sweep import load_grid
+
+    model_lines = model_text.splitlines(keepends=True)
+    at = next(i for i, line in enumerate(model_lines) if line.startswith("  curvature:"))
+    model = model_lines[:at + 1] + ["  curvature: 99.0\n"] + model_lines[at + 1:]  # training.curvature twice
+    files = {
+        "examples": ("examples:\n  - t: 1.0\n    joints:\n      /j1: 0.1\n      /j2: 0.2\n      /j1: 0.3\n",
+                     lambda p: read_examples_file(p, CONFIG.arm_joints), "/j1", 4, 6),
+        "model": ("".join(model), load_model, "curvature", at + 1, at + 2),
+        "config": ("extends: herb\nname: twice\nname: again\n", load_robot_config, "name", 2, 3),
+        "grid": ("methods:\n  fixed-width: {widths: [1, 4]}\n  fixed-width: {widths: [16]}\n", load_grid,
+                 "fixed-width", 2, 3),
+        "params": ("time:\n  rate_hz: 30.0\n  rate_hz: 15.0\n", load_study_parameters, "rate_hz", 2, 3),
+    }
+    return {kind: (_write(tmp_path, f"{kind}.yaml", text), load, key, a, b)
+            for kind, (text, load, key, a, b) in files.items()}
+
+
+@pytest.mark.parametrize("kind", ["examples", "model", "config", "grid", "params"])
+def test_a_key_given_twice_is_refused_in_every_file_kind(model_text, tmp_path, kind):
+    # PyYAML keeps the last value in silence (yaml.safe_load is the reference for that).
+    path, load, key, first, second = _duplicate_files(tmp_path, model_text)[kind]
+    assert yaml.safe_load(path.read_text()) is not None
+    message = _one_line_error(lambda: load(path))
+    assert f"has the key '{key}' twice, at lines {first} and {second}" in message and str(path) in message
+
+
+def test_keys_that_compare_equal_are_the_same_key(tmp_path):
+    path = _write(tmp_path, "a.yaml", "1: a\n1.0: b\n")  # a Python dict would keep one of them
+    assert "twice, at lines 1 and 2" in _one_line_error(lambda: load_yaml(path))
+
+
+def test_the_same_key_in_two_mappings_is_fine(tmp_path):
+    path = _write(tmp_path, "a.yaml", "a: {x: 1}\nb: {x: 2}\n")
+    assert load_yaml(path) == {"a": {"x": 1}, "b": {"x": 2}}
+
+
+def test_an_unknown_top_level_key_of_a_model_is_refused_listing_the_valid_ones(model_text, tmp_path):
+    from retarget_cli.model_io import TOP_LEVEL_KEYS
+
+    path = _write(tmp_path, "m.yaml", model_text + "sumary: {max_curvature: 1.0}\n")
+    message = _one_line_error(lambda: load_model(path))
+    assert "'sumary' is not a key of a model file; valid: schema, version, robot," in message
+    written = yaml.safe_load(model_text)
+    assert tuple(written) == TOP_LEVEL_KEYS  # what save_model writes is exactly what load_model accepts
+
+
+@pytest.mark.parametrize("args", [["inspect", "SAMPLE"], ["make-sample", "OUT"], ["make-sample", "OUT", "--operators", "1"],
+                                  ["train", "SAMPLE", "--out", "m.yaml"]])
+def test_an_empty_config_option_is_an_error_not_the_default(tmp_path, monkeypatch, capsys, args):
+    sample = Path(__file__).resolve().parents[1] / "sample_logs" / "herb_unnatural.mcap"
+    args = [str(sample) if a == "SAMPLE" else str(tmp_path / "out") if a == "OUT" else a for a in args]
+    monkeypatch.chdir(tmp_path)
+    from cli_run import run_cli
+
+    code, _out, err = run_cli(monkeypatch, capsys, *args, "--config", "")
+    assert code == 2 and err.count("\n") == 1 and err.startswith("error: config '' not found; available: herb"), err
+    assert list(tmp_path.iterdir()) == []

@@ -41,7 +41,7 @@ def run(
     from ..logs.reader import read_log
     from ..logs.summary import summarize
 
-    robot = load_robot_config(config or DEFAULT_CONFIG)
+    robot = load_robot_config(DEFAULT_CONFIG if config is None else config)  # --config "" is an error, not herb
     options = read_options(bvh_scale, user)
     contents = read_log(session, robot, options)
     notes: tuple[str, ...] = ()

@@ -62,7 +62,7 @@ def run(
     if operators is not None:
         _write_operators(out_dir, operators, seed, duration, config, json_out)
         return
-    robot = load_robot_config(config or DEFAULT_CONFIG)
+    robot = load_robot_config(DEFAULT_CONFIG if config is None else config)  # --config "" is an error, not herb
     limits = joint_limits(robot)
     make_folder(out_dir, "OUT_DIR")
     plan = sample_plan(robot.name, seed)
@@ -109,7 +109,7 @@ def _write_operators(out_dir: Path, operators: int, seed: int, duration: float, 
 
     if not 1 <= operators <= MAX_OPERATORS:
         raise RetargetError(f"--operators must be between 1 and {MAX_OPERATORS}, got {operators}")
-    robots = (config,) if config else OPERATOR_ROBOTS
+    robots = (config,) if config is not None else OPERATOR_ROBOTS
     loaded = {name: load_robot_config(name) for name in robots}
     configs = {name: {"natural": cfg, "unnatural": _unnatural_config(cfg)} for name, cfg in loaded.items()}
     limits = {name: joint_limits(cfg) for name, cfg in loaded.items()}
