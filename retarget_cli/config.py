@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from .errors import RetargetError, short_repr
+from .errors import RetargetError, clipped, short_repr
 from .fileio import sha256_of_file
 from .safe_yaml import CONFIG_LIMITS, load_yaml
 
@@ -383,7 +383,7 @@ def _reject_unknown(mapping: Any, allowed: set[str], where: str, prefix: str) ->
     unknown = sorted((k for k in mapping if k not in allowed), key=str)  # keys may be numbers, dates, ...
     if unknown:
         valid = ", ".join(sorted(k for k in allowed if not k.startswith("_")))
-        raise RetargetError(f"{where}: unknown key '{prefix}{short_repr(unknown[0]).strip(chr(39))}'; valid: {valid}")
+        raise RetargetError(f"{where}: unknown key '{prefix}{clipped(str(unknown[0]), 80)}'; valid: {valid}")
 
 
 def _positive(value: Any, where: str, key: str, allow_zero: bool = False) -> float:

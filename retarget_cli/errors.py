@@ -46,3 +46,19 @@ def short_repr(value: object, limit: int = 60) -> str:
     elif isinstance(value, (list, tuple, dict, set)) and len(value) > 4:
         size = f" ({len(value)} items)"
     return text + size
+
+
+def listed(items: object, each: int = 80, total: int = 600) -> str:
+    """Names (topics, joints, keys) joined by ``", "`` for an error message, bounded: each name cut
+    by ``clipped`` to ``each`` characters, and the list stopped at about ``total`` characters with
+    how many were left out (``a, b, ... (12 more)``); a 100,000-character joint name or a file of
+    thousands of topics keeps the message one readable line."""
+    names = [clipped(str(item), each) for item in items]  # type: ignore[attr-defined]
+    shown: list[str] = []
+    used = 0
+    for name in names:
+        if shown and used + len(name) > total:
+            return ", ".join(shown) + f", ... ({len(names) - len(shown)} more)"
+        shown.append(name)
+        used += len(name) + 2
+    return ", ".join(shown)

@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from .config import RobotConfig
-from .errors import RetargetError, clipped
+from .errors import RetargetError, clipped, listed, short_repr
 
 _MOVABLE = ("revolute", "continuous", "prismatic")
 _SUPPORTED = _MOVABLE + ("fixed",)
@@ -131,7 +131,7 @@ def _check_urdf(config: RobotConfig) -> UrdfCheck:
                 raise RetargetError(f"{where} has axis {direction.tolist()}; it needs a non-zero direction")
     for role, link in (("base_link", config.base_link), ("end_effector_link", config.end_effector_link)):
         if link not in links:
-            raise RetargetError(f"{config.path}: {role} {link!r} not in {urdf}; valid links: {', '.join(links)}")
+            raise RetargetError(f"{config.path}: {role} {short_repr(link)} not in {urdf}; valid links: {listed(links)}")
     chain = _chain_names(config, parent_joint, joints)
     movable = [n for n, j in joints.items() if j.get("type") in _MOVABLE]
     for name in config.arm_joints:
@@ -252,8 +252,8 @@ def _check_arm_on_chain(config: RobotConfig, chain: list[str], kinds: dict[str, 
     if missing:
         valid = [n for n in chain if kinds[n] in _MOVABLE]
         raise RetargetError(
-            f"{config.path}: arm joint {missing[0]!r} is not on the chain {config.base_link} -> "
-            f"{config.end_effector_link}; valid joints: {', '.join(valid)}"
+            f"{config.path}: arm joint {short_repr(missing[0])} is not on the chain {short_repr(config.base_link)} -> "
+            f"{short_repr(config.end_effector_link)}; valid joints: {listed(valid)}"
         )
     for name in config.arm_joints:
         if kinds[name] not in _MOVABLE:
@@ -298,7 +298,7 @@ def _limit_pair(kind: str, bounds: tuple[object, object] | None, where: str) -> 
 
 def _unknown(kind: str, name: str, valid: list[str], config: RobotConfig) -> RetargetError:
     return RetargetError(
-        f"{config.path}: {kind} {name!r} not in {config.urdf}; valid {kind}s: {', '.join(valid)}"
+        f"{config.path}: {kind} {short_repr(name)} not in {config.urdf}; valid {kind}s: {listed(valid)}"
     )
 
 

@@ -16,7 +16,7 @@ from typing import Any
 
 
 from .config import bundled_config_dir
-from .errors import RetargetError
+from .errors import RetargetError, clipped, short_repr
 from .study import StudyParameters
 
 SECTIONS: dict[str, tuple[str, ...]] = {
@@ -80,14 +80,14 @@ def _flatten(data: dict[str, Any], path: Path) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for section, body in data.items():
         if section not in SECTIONS:
-            raise RetargetError(f"{path}: unknown section {section!r}; valid: {', '.join(SECTIONS)}")
+            raise RetargetError(f"{path}: unknown section {short_repr(section)}; valid: {', '.join(SECTIONS)}")
         if body is None:
             continue
         if not isinstance(body, dict):
-            raise RetargetError(f"{path}: section {section!r} must be a mapping of keys; valid: {', '.join(SECTIONS[section])}")
+            raise RetargetError(f"{path}: section {short_repr(section)} must be a mapping of keys; valid: {', '.join(SECTIONS[section])}")
         for key, value in body.items():
             if key not in SECTIONS[section]:
-                raise RetargetError(f"{path}: {section}.{key}: unknown key; valid: {', '.join(SECTIONS[section])}")
+                raise RetargetError(f"{path}: {section}.{clipped(str(key), 80)}: unknown key; valid: {', '.join(SECTIONS[section])}")
             out[key] = value
     return out
 
@@ -116,7 +116,7 @@ def _build(values: dict[str, Any], path: Path) -> StudyParameters:
 
 def _number(value: Any, where: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
-        raise RetargetError(f"{where}: expected a finite number, got {value!r}")
+        raise RetargetError(f"{where}: expected a finite number, got {short_repr(value)}")
     return float(value)
 
 
@@ -126,26 +126,26 @@ def _check(key: str, value: Any, default: Any, where: str) -> Any:
             return None
         number = _number(value, where + " (or null for the rule)")
         if number <= 0:
-            raise RetargetError(f"{where}: must be > 0, got {value!r}")
+            raise RetargetError(f"{where}: must be > 0, got {short_repr(value)}")
         return number
     if isinstance(default, tuple):
         if not isinstance(value, (list, tuple)) or len(value) != len(default):
-            raise RetargetError(f"{where}: expected a list of {len(default)} numbers, got {value!r}")
+            raise RetargetError(f"{where}: expected a list of {len(default)} numbers, got {short_repr(value)}")
         numbers = tuple(_number(v, where) for v in value)
         if key not in _SIGNED and any(v < 0 for v in numbers):
-            raise RetargetError(f"{where}: values must be >= 0, got {value!r}")
+            raise RetargetError(f"{where}: values must be >= 0, got {short_repr(value)}")
         if key in _POSITIVE and any(v <= 0 for v in numbers):
-            raise RetargetError(f"{where}: values must be > 0, got {value!r}")
+            raise RetargetError(f"{where}: values must be > 0, got {short_repr(value)}")
         return numbers
     if isinstance(default, int) and not isinstance(default, bool):
         if isinstance(value, bool) or not isinstance(value, int):
-            raise RetargetError(f"{where}: expected a whole number, got {value!r}")
+            raise RetargetError(f"{where}: expected a whole number, got {short_repr(value)}")
         if value < (1 if key in _POSITIVE else 0):
-            raise RetargetError(f"{where}: must be >= {1 if key in _POSITIVE else 0}, got {value!r}")
+            raise RetargetError(f"{where}: must be >= {1 if key in _POSITIVE else 0}, got {short_repr(value)}")
         return int(value)
     number = _number(value, where)
     if key not in _SIGNED and number < 0:
-        raise RetargetError(f"{where}: must be >= 0, got {value!r}")
+        raise RetargetError(f"{where}: must be >= 0, got {short_repr(value)}")
     if key in _POSITIVE and number <= 0:
-        raise RetargetError(f"{where}: must be > 0, got {value!r}")
+        raise RetargetError(f"{where}: must be > 0, got {short_repr(value)}")
     return number

@@ -49,7 +49,7 @@ from typing import Any, Callable, Iterable, Sequence
 import numpy as np
 
 from . import __version__
-from .errors import RetargetError
+from .errors import RetargetError, clipped, short_repr
 
 #: Target duration of one evaluate task (s); the block size follows from ``SECONDS_PER_FRAME_METHOD``.
 BLOCK_SECONDS = 1.0
@@ -186,7 +186,7 @@ def load_grid(path: Path | None) -> Grid:
         raise RetargetError(f"{where}: expected a mapping with keys {', '.join(GRID_KEYS)}")
     unknown = [k for k in raw if k not in GRID_KEYS]
     if unknown:
-        raise RetargetError(f"{where}: unknown key {unknown[0]!r}; valid: {', '.join(GRID_KEYS)}")
+        raise RetargetError(f"{where}: unknown key {short_repr(unknown[0])}; valid: {', '.join(GRID_KEYS)}")
     methods = None
     if raw.get("methods") is not None:
         methods = _grid_methods(raw["methods"], where)
@@ -197,13 +197,13 @@ def load_grid(path: Path | None) -> Grid:
         raise RetargetError(f"{where}: settings must be a mapping of {', '.join(SETTING_KEYS)}")
     bad = [k for k in settings if k not in SETTING_KEYS]
     if bad:
-        raise RetargetError(f"{where}: settings.{bad[0]} is not a setting; valid: {', '.join(SETTING_KEYS)}")
+        raise RetargetError(f"{where}: settings.{clipped(str(bad[0]), 80)} is not a setting; valid: {', '.join(SETTING_KEYS)}")
     for key, value in settings.items():
         if key == "per_joint":
             if not isinstance(value, bool):
-                raise RetargetError(f"{where}: settings.per_joint must be true or false, got {value!r}")
+                raise RetargetError(f"{where}: settings.per_joint must be true or false, got {short_repr(value)}")
         elif value is not None and not (_is_number(value) and math.isfinite(value) and value >= 0):
-            raise RetargetError(f"{where}: settings.{key} must be a number >= 0, got {value!r}")
+            raise RetargetError(f"{where}: settings.{key} must be a number >= 0, got {short_repr(value)}")
     return Grid(methods, configs, priors, dict(settings))
 
 
@@ -213,12 +213,12 @@ def _grid_methods(raw: Any, where: str) -> tuple[MethodSetting, ...]:
     out: list[MethodSetting] = []
     for kind, params in raw.items():
         if kind not in KIND_PARAMETER:
-            raise RetargetError(f"{where}: methods.{kind} is not a method kind; valid: {', '.join(KIND_PARAMETER)}")
+            raise RetargetError(f"{where}: methods.{clipped(str(kind), 80)} is not a method kind; valid: {', '.join(KIND_PARAMETER)}")
         params = params or {}
         wanted = KIND_PARAMETER[kind]
         if not isinstance(params, dict) or any(k != wanted for k in params):
             valid = wanted or "none"
-            raise RetargetError(f"{where}: methods.{kind} takes the parameter list {valid}, got {params!r}")
+            raise RetargetError(f"{where}: methods.{kind} takes the parameter list {valid}, got {short_repr(params)}")
         if wanted is None:
             out.append(MethodSetting(kind))
             continue
@@ -227,7 +227,7 @@ def _grid_methods(raw: Any, where: str) -> tuple[MethodSetting, ...]:
             raise RetargetError(f"{where}: methods.{kind}.{wanted} must be a non-empty list of numbers > 0")
         for v in values:
             if not (_is_number(v) and math.isfinite(v) and v > 0):
-                raise RetargetError(f"{where}: methods.{kind}.{wanted}: every value must be a number > 0, got {v!r}")
+                raise RetargetError(f"{where}: methods.{kind}.{wanted}: every value must be a number > 0, got {short_repr(v)}")
         for v in dict.fromkeys(float(v) for v in values):
             out.append(MethodSetting(kind, width=v) if wanted == "widths" else MethodSetting(kind, curvature=v))
     return tuple(out)

@@ -55,7 +55,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import RetargetError
+from ..errors import RetargetError, listed
 from ..session import SKELETON_JOINTS, Examples, Session, StreamInfo
 
 UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "cmu": 0.0254 / 0.45}
@@ -319,7 +319,7 @@ def _tracker_joints(clip: Clip, world: np.ndarray, path: Path) -> np.ndarray:
     lacking = [j for j in needed if found[j] is None]
     arms = [s for s in ("left", "right") if all(found[f"{s}_{p}"] is not None for p in ("shoulder", "elbow", "hand"))]
     if lacking or not arms:
-        names = ", ".join(n for n in clip.names if not n.endswith("_end"))
+        names = listed(n for n in clip.names if not n.endswith("_end"))
         missing = lacking or ["an arm's shoulder, elbow and hand"]
         raise RetargetError(
             f"{path}: BVH joints for {', '.join(missing)} not found (joints in the clip: {names}); "

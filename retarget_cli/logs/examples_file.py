@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import RetargetError
+from ..errors import RetargetError, short_repr
 from ..session import Examples, Session, nearest_frames
 
 TOP_KEYS = ("examples",)
@@ -86,7 +86,7 @@ def read_examples_file(path: str | os.PathLike[str], joints: Sequence[str] | Non
         raise RetargetError(f"{path}: expected a mapping with key 'examples' ({FORMAT_HINT}), got {_kind(doc)}")
     unknown = [str(k) for k in doc if k not in TOP_KEYS]
     if unknown:
-        raise RetargetError(f"{path}: unknown key {unknown[0]!r}; valid: {', '.join(TOP_KEYS)}")
+        raise RetargetError(f"{path}: unknown key {short_repr(unknown[0])}; valid: {', '.join(TOP_KEYS)}")
     if "examples" not in doc:
         raise RetargetError(f"{path}: missing key 'examples' ({FORMAT_HINT})")
     entries = doc["examples"]
@@ -103,11 +103,11 @@ def read_examples_file(path: str | os.PathLike[str], joints: Sequence[str] | Non
             raise RetargetError(f"{where}: expected a mapping with keys t, joints, got {_kind(entry)}")
         extra = [str(k) for k in entry if k not in EXAMPLE_KEYS]
         if extra:
-            raise RetargetError(f"{where}: unknown key {extra[0]!r}; valid: {', '.join(EXAMPLE_KEYS)}")
+            raise RetargetError(f"{where}: unknown key {short_repr(extra[0])}; valid: {', '.join(EXAMPLE_KEYS)}")
         for key in EXAMPLE_KEYS:
             if key not in entry:
                 what = "seconds from the first frame" if key == "t" else "{<joint>: <rad>}"
-                raise RetargetError(f"{where}: missing key {key!r} ({what})")
+                raise RetargetError(f"{where}: missing key {short_repr(key)} ({what})")
         t = _number(entry["t"], f"{where}, key t", "seconds from the first frame")
         if t < 0:
             raise RetargetError(f"{where}, key t: {t:g} is before the first frame; t is seconds from it (>= 0)")
@@ -188,13 +188,13 @@ def _joints(value: Any, where: str, spelling: dict[str, str] | None, joints: Seq
     row: dict[str, float] = {}
     for name, angle in value.items():
         if not isinstance(name, str):
-            raise RetargetError(f"{where}, key joints: joint name {name!r} is not text")
+            raise RetargetError(f"{where}, key joints: joint name {short_repr(name)} is not text")
         if spelling is not None:
             if name.lstrip("/") not in spelling:
-                raise RetargetError(f"{where}: unknown joint {name!r}; valid: {', '.join(joints or ())}")
+                raise RetargetError(f"{where}: unknown joint {short_repr(name)}; valid: {', '.join(joints or ())}")
             name = spelling[name.lstrip("/")]
         if name in row:
-            raise RetargetError(f"{where}: joint {name!r} given twice")
+            raise RetargetError(f"{where}: joint {short_repr(name)} given twice")
         row[name] = _number(angle, f"{where}, joint {name}", "radians")
     return row
 
@@ -202,14 +202,14 @@ def _joints(value: Any, where: str, spelling: dict[str, str] | None, joints: Seq
 def _number(value: Any, where: str, unit: str) -> float:
     """A finite float; YAML's ``.nan``/``.inf`` (and 'nan', 'inf' text) are refused alike."""
     if isinstance(value, bool):
-        raise RetargetError(f"{where}: expected a number ({unit}), got {value!r}")
+        raise RetargetError(f"{where}: expected a number ({unit}), got {short_repr(value)}")
     if isinstance(value, (int, float)):
         number = float(value)
     elif isinstance(value, str):
         try:  # YAML 1.1 reads 1e-3 (no dot) as text: accept numeric text
             number = float(value)
         except ValueError:
-            raise RetargetError(f"{where}: expected a number ({unit}), got {value!r}") from None
+            raise RetargetError(f"{where}: expected a number ({unit}), got {short_repr(value)}") from None
     else:
         raise RetargetError(f"{where}: expected a number ({unit}), got {_kind(value)}")
     if not math.isfinite(number):

@@ -70,7 +70,7 @@ import numpy as np
 from mcap.records import Channel, Message, Metadata, Schema
 
 from ..config import RobotConfig, SessionDefaults
-from ..errors import RetargetError
+from ..errors import RetargetError, clipped, listed, short_repr
 from ..session import (EXAMPLES_TOPIC, INTENDED_TOPIC, SKELETON_JOINTS, Examples, LogDamage, Session, StreamInfo, nearest_frames,
                        rate_warnings)
 from . import decoders, formats, operator, protobuf, ros1, schemas
@@ -549,7 +549,7 @@ def _frame_names(stream: _SkeletonStream) -> str:
     """The frame names a skeleton-schema topic held, for the error when none is a joint."""
     names = sorted(map(str, stream.unknown_names))
     names += [f"{name} under {parent}" for _, name, parent in stream.nested.values()]
-    return ", ".join(names[:6]) + (", ..." if len(names) > 6 else "") if names else "none"
+    return listed(names[:6]) + (", ..." if len(names) > 6 else "") if names else "none"
 
 
 def _is_float(value: object) -> bool:
@@ -702,7 +702,8 @@ class _Scan:
         ]
 
     def _no_skeleton(self) -> RetargetError:
-        listing = ", ".join(f"{t.topic} ({t.schema}, {t.messages} message{'' if t.messages == 1 else 's'})" for t in self.topics()) or "none"
+        listing = listed(f"{clipped(t.topic, 80)} ({clipped(t.schema, 60)}, {t.messages} message{'' if t.messages == 1 else 's'})"
+                         for t in self.topics()) or "none"
         cut = " (file is truncated)" if self.truncated else ""
         wanted = self.settings.skeleton_topic
         looked = f"topic {wanted!r}" if wanted else f"a {' or '.join(schemas.SKELETON_SCHEMAS)} topic"
@@ -750,8 +751,9 @@ class _Scan:
             raise self._no_skeleton()
         self.warnings += rate_warnings(times, f"{self.path}: topic {skeleton.topic}")
         if self.settings.example_topic and examples_stream is None:
-            listing = ", ".join(t.topic for t in self.topics())
-            raise RetargetError(f"{self.path}: example topic {self.settings.example_topic!r} not found; topics present: {listing}")
+            listing = listed(t.topic for t in self.topics())
+            raise RetargetError(f"{self.path}: example topic {short_repr(self.settings.example_topic)} not found; "
+                                f"topics present: {listing}")
         examples = self._examples(examples_stream, times)
         intended_stream = self._joint_stream(None, INTENDED_TOPIC, None)
         intended, intended_names = self._intended(intended_stream, times)
