@@ -252,8 +252,8 @@ def _check_arm_on_chain(config: RobotConfig, chain: list[str], kinds: dict[str, 
     if missing:
         valid = [n for n in chain if kinds[n] in _MOVABLE]
         raise RetargetError(
-            f"{config.path}: arm joint {short_repr(missing[0])} is not on the chain {short_repr(config.base_link)} -> "
-            f"{short_repr(config.end_effector_link)}; valid joints: {listed(valid)}"
+            f"{config.path}: arm joint {short_repr(missing[0])} is not on the chain {clipped(config.base_link, 80)} -> "
+            f"{clipped(config.end_effector_link, 80)}; valid joints: {listed(valid)}"
         )
     for name in config.arm_joints:
         if kinds[name] not in _MOVABLE:
