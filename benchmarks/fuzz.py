@@ -1,14 +1,19 @@
 """The long fuzz run (issue 11): the seeded mutation corpus through the real ``retarget`` executable.
 
-Each mutant (``tests/fuzz_corpus.py``: MCAP logs, model files, robot configs, URDFs) is run as its
-own process under an address-space limit (``resource.setrlimit(RLIMIT_AS)``, default 4 GB) and a
-timeout (default 60 s), in a folder of its own. Outcomes are counted per class:
+Each mutant (``tests/fuzz_corpus.py``: MCAP logs, ROS bags, BVH clips, model files, robot configs,
+URDFs, examples files) is run as its own process under an address-space limit
+(``resource.setrlimit(RLIMIT_AS)``, default 4 GB) and a timeout (default 60 s), in a folder of its
+own. Outcomes are counted per class:
 
 - ``exit 0``; ``exit 2 one line`` (the one-line ``error:`` of a user error): the two clean outcomes;
 - failures: ``traceback`` (any other exception), ``timeout``, ``memory`` (MemoryError, or killed by
   a signal such as SIGABRT/SIGSEGV/SIGKILL after running out of address space), ``other exit``
-  (any other code, or exit 2 without exactly one error line), and ``partial files left`` (counted
-  on top of the outcome: an output ``*.partial`` still in the folder afterwards).
+  (any other code, or exit 2 without exactly one error line), ``long line`` (a stderr line of
+  ``fuzz_corpus.LINE_BOUND`` characters or more: a name quoted whole), ``raw warning`` (a Python
+  warning on stderr), ``silent loss`` (damage that must be noticed, a key given twice, an example
+  out of range, a log time past int64, run to exit 0 without a word: ``fuzz_corpus.failure_of``),
+  and ``partial files left`` (counted on top of the outcome: an output ``*.partial`` still in the
+  folder afterwards).
 
 The goal is zero in every failure class. Prints the counts and the first failures with the
 mutant's name, so a failure can be reproduced (``--only INDEX`` reruns one, keeping its folder).
@@ -33,9 +38,10 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-from fuzz_corpus import build_base, mutants, outcome_is_clean, partial_files  # noqa: E402
+from fuzz_corpus import RAW_WARNING, build_base, failure_of, mutants, partial_files  # noqa: E402
 
-CLASSES = ("exit 0", "exit 2 one line", "traceback", "timeout", "memory", "other exit", "partial files left")
+CLASSES = ("exit 0", "exit 2 one line", "traceback", "timeout", "memory", "other exit", "long line", "raw warning",
+           "silent loss", "partial files left")
 FAILURES = CLASSES[2:]
 
 
@@ -45,18 +51,15 @@ def executable() -> str:
     return str(beside) if beside.exists() else (found or "retarget")
 
 
-def classify(code: int | None, err: str, timed_out: bool) -> str:
+def classify(mutant, code: int | None, err: str, timed_out: bool) -> str:
     if timed_out:
         return "timeout"
     if "MemoryError" in err or (code is not None and code < 0):
         return "memory"
-    if "Traceback" in err:
-        return "traceback"
-    if code == 0:
-        return "exit 0"
-    if outcome_is_clean(code, err):
-        return "exit 2 one line"
-    return "other exit"
+    failure = failure_of(mutant, code, err)
+    if failure is not None:
+        return failure
+    return "exit 0" if code == 0 else "exit 2 one line"
 
 
 def run_one(mutant, base, root: Path, timeout: float, memory: int, keep: bool) -> dict:
@@ -79,14 +82,22 @@ def run_one(mutant, base, root: Path, timeout: float, memory: int, keep: bool) -
         os.killpg(child.pid, signal.SIGKILL)
         _, err_bytes = child.communicate()
     err = err_bytes.decode("utf-8", "replace")
-    outcome = classify(child.returncode, err, timed_out)
+    outcome = classify(mutant, child.returncode, err, timed_out)
     left = [str(p.relative_to(folder)) for p in partial_files(folder)]
     record = {"index": mutant.index, "kind": mutant.kind, "mutant": mutant.name, "command": args[0],
               "outcome": outcome, "code": child.returncode, "seconds": round(time.perf_counter() - start, 2),
-              "partial": left, "last_line": (err.strip().splitlines() or [""])[-1][:300]}
+              "partial": left, "last_line": _telling_line(err, outcome)}
     if not keep:
         shutil.rmtree(folder, ignore_errors=True)
     return record
+
+
+def _telling_line(err: str, outcome: str) -> str:
+    """The stderr line that shows the outcome: the warning for a raw warning, else the last line."""
+    lines = err.strip().splitlines() or [""]
+    if outcome == "raw warning":
+        lines = [line for line in lines if RAW_WARNING.search(line)] or lines
+    return lines[-1 if outcome != "raw warning" else 0][:300]
 
 
 def main() -> None:

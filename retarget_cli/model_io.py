@@ -373,7 +373,7 @@ class _Reader:
             values = np.asarray(raw, dtype=float)
         except (TypeError, ValueError, OverflowError):
             raise self.fail(prefix + key, "must be a (nested) list of numbers") from None
-        if values.size == 0:
+        if values.size == 0 and None in shape:  # an empty table: (0, n), not a vector [] where 4 numbers belong
             values = values.reshape(tuple(0 if s is None else s for s in shape))
         if values.ndim != len(shape) or any(s is not None and s != v for s, v in zip(shape, values.shape)):
             want = "x".join("m" if s is None else str(s) for s in shape)

@@ -16,7 +16,16 @@ digits long, values made lists, mappings, deep nesting, billion-laughs aliases o
 lines deleted, duplicated or re-indented, bad UTF-8; URDF names duplicated, joints cycled, axes and
 origins with 2, 4 or non-finite components, arm joints made fixed) and of BVH (numbers made huge,
 non-finite or not numbers, CHANNELS counts and names wrong, braces unbalanced, ``Frames``/``Frame
-Time`` wrong, joints renamed, lines deleted or duplicated).
+Time`` wrong, joints renamed, lines deleted or duplicated). Issue 20 added: keys given twice and
+100,000-character names and keys in every YAML kind, an examples file for the cut (``examples``
+kind: times out of range, 1e10, int64's maximum, 1e308, NaN, negative), MCAP messages whose log time
+is 2^63 or more and JSON numbers of 1e308, 100,000-character BVH joint names.
+
+``failure_of(mutant, code, err, raw_warnings)`` judges a run: a traceback, another exit code or
+exit 2 without one ``error:`` line, a stderr line longer than ``LINE_BOUND`` (an unshortened
+quote), a raw Python warning, or a silent loss: a mutant whose damage must be noticed (``notice``:
+a key twice must be refused; an example out of range or a log time past int64 must be refused or
+warned about) run to exit 0 without a word.
 
 ``Mutant.command(folder, base)`` is the ``retarget`` command line that reads it. Used by
 ``tests/test_fuzz.py`` (in-process, time-budgeted) and ``benchmarks/fuzz.py`` (the real executable
@@ -37,13 +46,19 @@ REPO = Path(__file__).resolve().parents[1]
 SAMPLES = REPO / "sample_logs"
 CUT_SECONDS = 30.0
 
-KINDS = ("mcap", "bag", "db3", "bvh", "model", "config", "urdf")
+KINDS = ("mcap", "bag", "db3", "bvh", "model", "config", "urdf", "examples")
 #: One cycle of the kinds, in the order mutants are made: a budgeted run (tests/test_fuzz.py) that
 #: stops early has run every kind in these proportions (4 MCAP : 1 bag : 1 db3 : 2 BVH : 2 model :
-#: 2 config : 1 URDF; MCAP has the most ways to break, BVH is text parsed by our own code).
-ORDER = ("mcap", "bvh", "model", "bag", "config", "mcap", "urdf", "db3", "mcap", "bvh", "model", "config", "mcap")
+#: 2 config : 1 URDF : 1 examples; MCAP has the most ways to break, BVH is text parsed by our own code).
+ORDER = ("mcap", "bvh", "model", "bag", "config", "mcap", "urdf", "db3", "mcap", "bvh", "model", "config", "mcap",
+         "examples")
 SUFFIX = {"mcap": ".mcap", "bag": ".bag", "db3": ".db3", "bvh": ".bvh", "model": ".yaml", "config": ".yaml",
-          "urdf": ".urdf"}
+          "urdf": ".urdf", "examples": ".yaml"}
+#: Every stderr line must be shorter than this: names are quoted shortened (``errors.clipped``).
+LINE_BOUND = 1_000
+#: A 100,000-character name; YAML values hold at most 65,536 characters, so there a 60,000-character one too.
+HUGE = 100_000
+HUGE_YAML = 60_000
 
 
 @dataclass(frozen=True)
@@ -60,6 +75,7 @@ class Base:
     db3: Path  # the same messages as a rosbag2 SQLite file (read on its own, without metadata.yaml)
     bvh: Path  # a motion-capture clip (no examples of its own) ...
     bvh_examples: Path  # ... and an examples file for it (train --examples)
+    examples: Path  # an examples file for the cut (``examples`` mutants)
 
 
 @dataclass(frozen=True)
@@ -68,6 +84,9 @@ class Mutant:
     name: str  # what was done, for reports
     data: bytes
     index: int
+    #: What the run must do about the damage: None (anything clean), "refuse" (exit 2), or a regex that
+    #: a ``warning:`` line must match when it exits 0 (else it is a silent loss).
+    notice: str | None = None
 
     def write(self, folder: Path, base: Base) -> Path:
         """Write the mutant into ``folder`` (with a config pointing at it, for URDFs); return its path."""
@@ -99,6 +118,10 @@ class Mutant:
             if pick == 2:
                 return ["convert", str(path), "--out", str(out / "converted.mcap")]
             return ["inspect", str(path)] + (["--json"] if pick == 3 else [])
+        if self.kind == "examples":
+            if pick in (0, 1):
+                return ["train", str(base.session), "--examples", str(path), "--out", str(out / "model.yaml")]
+            return ["inspect" if pick in (2, 3) else "audit", str(base.session), "--examples", str(path)]
         if self.kind == "model":
             if pick in (0, 1):
                 return ["replay", str(base.session), "--model", str(path), "--out", str(out / "run.rrd")]
@@ -155,7 +178,10 @@ def build_base(folder: Path) -> Base:
     config_path = folder / "herb.yaml"
     config_path.write_text(re.sub(r"(?m)^urdf: .*$", f"urdf: {urdf}", text))
     mcaps = (session, SAMPLES / "herb_natural.mcap", SAMPLES / "herb_ros2.mcap")
-    return Base(folder, session, mcaps, model, config_path, urdf, *_bags(folder), *_bvh(folder))
+    extra = folder / "session_examples.yaml"  # three corrections within the cut (seconds from its first frame)
+    extra.write_text("examples:\n" + "".join(f"  - t: {t}\n    joints:\n      /j1: {3.3 + 0.1 * k}\n      /j2: 0.6\n"
+                                             f"      /j4: 1.2\n" for k, t in enumerate((4.5, 12.25, 21.0))))
+    return Base(folder, session, mcaps, model, config_path, urdf, *_bags(folder), *_bvh(folder), extra)
 
 
 def _bags(folder: Path) -> tuple[Path, Path]:
@@ -200,6 +226,7 @@ def mutants(base: Base, count: int, seed: int = 0) -> Iterator[Mutant]:
         "model": [base.model.read_bytes()],
         "config": [base.config.read_bytes()],
         "urdf": [base.urdf.read_bytes()],
+        "examples": [base.examples.read_bytes()],
     }
     for index in range(count):
         kind = ORDER[index % len(ORDER)]
@@ -213,9 +240,23 @@ def mutants(base: Base, count: int, seed: int = 0) -> Iterator[Mutant]:
             name, data = (_bvh_mutation if rng.random() < 0.7 else _text_mutation)(rng, source)
         elif kind == "urdf":
             name, data = (_urdf_mutation if rng.random() < 0.6 else _text_mutation)(rng, source)
+        elif kind == "examples":
+            name, data = (_examples_mutation if rng.random() < 0.5 else
+                          _yaml_mutation if rng.random() < 0.7 else _text_mutation)(rng, source)
         else:
             name, data = (_yaml_mutation if rng.random() < 0.6 else _text_mutation)(rng, source)
-        yield Mutant(kind, name, data, index)
+        yield Mutant(kind, name, data, index, _notice(name))
+
+
+def _notice(name: str) -> str | None:
+    """What a run must do about mutant ``name`` (``Mutant.notice``)."""
+    if name.startswith("yaml:duplicate-key"):
+        return "refuse"  # the value kept would be a guess
+    if name.startswith("examples:time") and not name.endswith(("=30.5e-300", "=1e-300")):
+        return r"example"  # out of range or not a time: skipped with a warning naming it, or refused
+    if name.startswith("mcap:log-time"):
+        return r"damage|time|lost|skipped"  # a message past int64's nanoseconds: refused or counted
+    return None
 
 
 #: Bytes at the start left alone by byte damage: the magic that tells the file's kind (MCAP's 8, the
@@ -271,8 +312,15 @@ def _top_level_records(data: bytes) -> list[tuple[int, int, int]]:
 def _mcap_mutation(rng: random.Random, data: bytes) -> tuple[str, bytes]:
     records = _top_level_records(data)
     chunks = [r for r in records if r[0] == 0x06]
-    how = rng.choice(["zero-chunk", "remove-chunk", "crc", "inner-length", "top-length", "chunk-bytes", "opcode"])
+    how = rng.choice(["zero-chunk", "remove-chunk", "crc", "inner-length", "top-length", "chunk-bytes", "opcode",
+                      "log-time", "huge-number"])
     _, start, end = rng.choice(chunks)
+    if how == "log-time":  # legal in MCAP, past what int64 nanoseconds hold
+        value = rng.choice([2**63, 2**64 - 1, 2**63 + 10**9])
+        return f"mcap:{how}@{start}={value}", _rewrite_chunk(rng, data, start, end, lambda inner, at: _set_log_time(inner, at, value))
+    if how == "huge-number":
+        evil = rng.choice([b"1e308", b"-1e308", b"1.7e308"])
+        return f"mcap:{how}@{start}={evil.decode()}", _rewrite_chunk(rng, data, start, end, lambda inner, at: _huge_number(rng, inner, at, evil))
     if how == "zero-chunk":
         return f"mcap:{how}@{start}", data[:start] + bytes(end - start) + data[end:]
     if how == "remove-chunk":
@@ -296,6 +344,29 @@ def _mcap_mutation(rng: random.Random, data: bytes) -> tuple[str, bytes]:
 
 def _inner_length(rng: random.Random, data: bytes, start: int, end: int) -> bytes:
     """Re-encode one chunk with a record length inside it changed and its CRC recomputed."""
+    def edit(inner: bytearray, at: int) -> None:
+        struct.pack_into("<Q", inner, at + 1, rng.choice([0, 5, 21, len(inner), 2**62]))
+
+    return _rewrite_chunk(rng, data, start, end, edit, messages_only=False)
+
+
+def _set_log_time(inner: bytearray, at: int, value: int) -> None:
+    struct.pack_into("<Q", inner, at + 9 + 6, value)  # after opcode, length, channel id (2) and sequence (4)
+
+
+def _huge_number(rng: random.Random, inner: bytearray, at: int, evil: bytes) -> None:
+    """A JSON number of the message at ``at`` replaced by ``evil``, padded with spaces to the same length."""
+    length = struct.unpack_from("<Q", inner, at + 1)[0]
+    body = at + 9 + 22  # channel id, sequence, log time, publish time
+    found = [m for m in re.finditer(rb"-?\d+\.\d+(e[+-]?\d+)?", bytes(inner[body:at + 9 + length])) if m.end() - m.start() >= len(evil)]
+    if found:
+        m = rng.choice(found)
+        inner[body + m.start():body + m.end()] = evil.ljust(m.end() - m.start())
+
+
+def _rewrite_chunk(rng: random.Random, data: bytes, start: int, end: int, edit, messages_only: bool = True) -> bytes:
+    """Re-encode one chunk with ``edit(inner, offset)`` applied to one of its records (a Message
+    record when ``messages_only``) and its CRC recomputed."""
     import zstandard
 
     body = memoryview(data)[start + 9:end]
@@ -305,10 +376,12 @@ def _inner_length(rng: random.Random, data: bytes, start: int, end: int) -> byte
     inner = bytearray(zstandard.decompress(payload, size) if compression == "zstd" else payload)
     offsets, offset = [], 0
     while offset + 9 <= len(inner):
-        offsets.append(offset)
+        if not messages_only or inner[offset] == 0x05:
+            offsets.append(offset)
         offset += 9 + struct.unpack_from("<Q", inner, offset + 1)[0]
-    at = rng.choice(offsets)
-    struct.pack_into("<Q", inner, at + 1, rng.choice([0, 5, 21, len(inner), 2**62]))
+    if not offsets:
+        return data
+    edit(inner, rng.choice(offsets))
     packed = zstandard.compress(bytes(inner)) if compression == "zstd" else bytes(inner)
     name = compression.encode()
     record = struct.pack("<QQQII", first, last, len(inner), zlib.crc32(bytes(inner)), len(name)) + name
@@ -347,7 +420,7 @@ def _text_mutation(rng: random.Random, data: bytes) -> tuple[str, bytes]:
 
 
 def _yaml_mutation(rng: random.Random, data: bytes) -> tuple[str, bytes]:
-    how = rng.choice(["number", "number", "value", "value", "bomb", "anchor"])
+    how = rng.choice(["number", "number", "value", "value", "bomb", "anchor", "duplicate-key", "huge-name", "huge-key"])
     if how == "number":
         found = list(_NUMBER.finditer(data))
         match = rng.choice(found)
@@ -356,6 +429,17 @@ def _yaml_mutation(rng: random.Random, data: bytes) -> tuple[str, bytes]:
     values = [m for m in re.finditer(rb"(?m)^( *)([\w/]+): (\S.*)$", data)]
     match = rng.choice(values)
     start, end = match.span(3)
+    if how == "duplicate-key":  # the same key again in the same mapping, with another line's value
+        other = rng.choice(values).group(3)
+        line = match.group(1) + match.group(2) + b": " + other
+        return f"yaml:duplicate-key@{start}", data[:match.end()] + b"\n" + line + data[match.end():]
+    if how == "huge-name":  # a value (a name, mostly) 60,000 or 100,000 characters long
+        size = rng.choice([HUGE_YAML, HUGE])
+        return f"yaml:huge-name@{start}+{size}", data[:start] + b"N" * size + data[end:]
+    if how == "huge-key":  # a key that long, written as an explicit key (plain keys stop at 1,024 characters)
+        indent = match.group(1)
+        key = indent + b"? " + b"K" * rng.choice([HUGE_YAML, HUGE]) + b"\n" + indent + b": "
+        return f"yaml:huge-key@{match.start()}", data[:match.start()] + key + data[start:]
     if how == "value":
         evil = rng.choice(_EVIL_VALUES + _EVIL_NUMBERS[:4])
         return f"yaml:value@{start}", data[:start] + evil + data[end:]
@@ -426,7 +510,7 @@ def _bvh_mutation(rng: random.Random, data: bytes) -> tuple[str, bytes]:
         joints = [k for k in in_head if lines[k].strip().split()[:1] in ([b"JOINT"], [b"ROOT"])]
         k = rng.choice(joints)
         other = lines[rng.choice(joints)].split()[-1]
-        new = rng.choice([other, b"", b"x" * 5000, b"Left:Arm", b"RightHand RightHand", b"\xff\xfe"])
+        new = rng.choice([other, b"", b"x" * 5000, b"x" * HUGE, b"Left:Arm", b"RightHand RightHand", b"\xff\xfe"])
         lines[k] = lines[k].split()[0] + b" " + new
         return f"bvh:name@{k}", b"\n".join(lines)
     if how == "hierarchy-line":
@@ -447,7 +531,7 @@ _EVIL_URDF = {
     b"lower": [b"nan", b"inf", b"10", b"-1e400", b"x", b""],
     b"upper": [b"nan", b"-inf", b"-10", b"1e400", b""],
     b"effort": [b"-1", b"nan"], b"velocity": [b"-1", b"nan", b"0"],
-    b"name": [b"/j1", b"/wam1", b"/wam_base", b"", b"x" * 5000],
+    b"name": [b"/j1", b"/wam1", b"/wam_base", b"", b"x" * 5000, b"x" * HUGE],
     b"link": [b"/wam7", b"/wam1", b"/wam_base", b"missing"],
     b"type": [b"fixed", b"continuous", b"prismatic", b"floating", b"planar", b"bogus"],
 }
@@ -460,6 +544,49 @@ def _urdf_mutation(rng: random.Random, data: bytes) -> tuple[str, bytes]:
     evil = rng.choice(_EVIL_URDF[attribute])
     start, end = match.span(2)
     return f"urdf:{attribute.decode()}@{start}", data[:start] + evil + data[end:]
+
+
+_EVIL_TIMES = [b"1.0e+10", b"9223372036854775807", b"9.3e18", b"1e308", b"-1", b"-0.5", b"36000", b".nan", b".inf",
+               b"30.5", b"1e-300"]
+
+
+def _examples_mutation(rng: random.Random, data: bytes) -> tuple[str, bytes]:
+    """An example's time out of range or not a time, a joint named twice or 60,000 characters long."""
+    times = list(re.finditer(rb"(?m)^  - t: (\S+)$", data))
+    how = rng.choice(["time", "time", "time", "joint-twice", "joint-name"])
+    if how == "time":
+        match = rng.choice(times)
+        evil = rng.choice(_EVIL_TIMES)
+        return f"examples:time@{match.start(1)}={evil.decode()}", data[:match.start(1)] + evil + data[match.end(1):]
+    joints = list(re.finditer(rb"(?m)^      (/j\d): (\S+)$", data))
+    match = rng.choice(joints)
+    if how == "joint-twice":
+        return f"yaml:duplicate-key@{match.start()}", data[:match.end()] + b"\n      " + match.group(1) + b": 0.3" + data[match.end():]
+    return f"examples:joint-name@{match.start(1)}", data[:match.start(1)] + b"/j" + b"J" * HUGE_YAML + data[match.end(1):]
+
+
+def failure_of(mutant: Mutant, code: object, err: str, raw_warnings: int = 0) -> str | None:
+    """Why a run of ``mutant`` failed (None: it did not): "traceback", "other exit" (another code, or
+    exit 2 without one ``error:`` line), "long line" (a stderr line of ``LINE_BOUND`` characters or
+    more), "raw warning" (a Python warning shown, or ``raw_warnings`` caught in-process) or "silent
+    loss" (exit 0 where ``mutant.notice`` asks for a refusal or a matching ``warning:`` line)."""
+    if "Traceback" in err:
+        return "traceback"
+    if not outcome_is_clean(code, err):
+        return "other exit"
+    if any(len(line) >= LINE_BOUND for line in err.splitlines()):
+        return "long line"
+    if raw_warnings or RAW_WARNING.search(err):
+        return "raw warning"
+    if mutant.notice is not None and code in (0, None):
+        warned = [line for line in err.splitlines() if line.startswith("warning:")]
+        if mutant.notice == "refuse" or not any(re.search(mutant.notice, line) for line in warned):
+            return "silent loss"
+    return None
+
+
+#: A Python warning as ``warnings.showwarning`` prints it: ``file.py:12: RuntimeWarning: ...``.
+RAW_WARNING = re.compile(r"(?m):\d+: [A-Z]\w*Warning: ")
 
 
 def outcome_is_clean(code: object, err: str) -> bool:

@@ -3,10 +3,11 @@ seeded mutation corpus (MCAP, ``.bag``, ``.db3``, BVH, model, config, URDF) run 
 ``retarget_cli.cli.main`` in-process.
 
 The corpus run takes the first ``RETARGET_FUZZ_MUTANTS`` mutants of their seeded order (default
-104, eight cycles of ``fuzz_corpus.ORDER``, about 16 s), so every run (any machine, any load, one or
+112, eight cycles of ``fuzz_corpus.ORDER``, about 17 s), so every run (any machine, any load, one or
 two pytest workers) tries the same inputs, and each kind in proportion. Every run must end in exit 0,
-or exit 2 with one ``error:`` line; anything else (a traceback, another exit code, a partial file
-left behind) fails with the mutant named. The long run with the real executable, a memory limit and
+or exit 2 with one ``error:`` line; anything else (a traceback, another exit code, a stderr line of
+1,000 characters or more, a Python warning, a silent loss, a partial file left behind: see
+``fuzz_corpus.failure_of``) fails with the mutant named. The long run with the real executable, a memory limit and
 a timeout is ``benchmarks/fuzz.py``.
 """
 
@@ -14,6 +15,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -28,13 +30,13 @@ from retarget_cli.learner import FixedCurvature, FixedWidth, LearnerParameterErr
 from retarget_cli.logs import decoders
 from retarget_cli.safe_yaml import MODEL_LIMITS, parse_yaml
 
-from fuzz_corpus import build_base, mutants, outcome_is_clean, partial_files
+from fuzz_corpus import build_base, failure_of, mutants, partial_files
 
 # Mutants generated (seeded), 26 cycles of fuzz_corpus.ORDER: 104 MCAP, 26 .bag, 26 .db3, 52 BVH, 52 model,
-# 52 config, 26 URDF. Sized so that the whole corpus takes no longer than the 320 mutants of MCAP, model,
-# config and URDF did before bags and BVH joined (about 0.13 s a mutant against 0.15 s).
-CORPUS_SIZE = 338
-IN_SUITE = int(os.environ.get("RETARGET_FUZZ_MUTANTS", "104"))
+# 52 config, 26 URDF, 26 examples files. Sized so that the whole corpus takes no longer than the 320 mutants
+# of MCAP, model, config and URDF did before bags and BVH joined (about 0.13 s a mutant against 0.15 s).
+CORPUS_SIZE = 364
+IN_SUITE = int(os.environ.get("RETARGET_FUZZ_MUTANTS", "112"))
 PROPERTY = settings(max_examples=150, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 
@@ -124,12 +126,19 @@ def test_corpus_is_seeded_and_large_enough(base):
     assert first == again and len(first) >= 300
     kinds = [kind for kind, _, _ in first]
     assert {k: kinds.count(k) for k in set(kinds)} == {"mcap": 104, "bag": 26, "db3": 26, "bvh": 52, "model": 52,
-                                                       "config": 52, "urdf": 26}
+                                                       "config": 52, "urdf": 26, "examples": 26}
     assert len({data for _, _, data in first}) > 0.9 * len(first)  # mutants differ
+    # issue 20's classes are all in the seeded corpus, and in its in-suite part
+    names = [name for _, name, _ in first]
+    for how in ("yaml:duplicate-key", "yaml:huge-name", "yaml:huge-key", "examples:time", "mcap:log-time",
+                "mcap:huge-number"):
+        assert any(name.startswith(how) for name in names), how
+        assert any(name.startswith(how) for name in names[:IN_SUITE]), how
 
 
 def test_mutation_corpus_in_process(base, tmp_path, capsys, monkeypatch):
-    """Each mutant: exit 0, or exit 2 with one error line; no traceback, no partial file."""
+    """Each mutant: exit 0, or exit 2 with one error line; no traceback, no long line, no Python
+    warning, no silent loss (``fuzz_corpus.failure_of``), no partial file."""
     monkeypatch.setenv("COLUMNS", "200")
     failures, ran = [], 0
     for mutant in mutants(base, min(IN_SUITE, CORPUS_SIZE), seed=0):  # the first of the seeded order
@@ -138,17 +147,22 @@ def test_mutation_corpus_in_process(base, tmp_path, capsys, monkeypatch):
         args = mutant.command(folder, base)
         monkeypatch.chdir(folder)
         code: object = 0
-        try:
-            cli.main(args)
-        except SystemExit as exc:
-            code = exc.code
-        except BaseException as exc:  # noqa: BLE001 - a crash is what this test looks for
-            code = f"{type(exc).__name__}: {exc}"[:200]
+        with warnings.catch_warnings(record=True) as caught:  # pytest would keep them off stderr
+            warnings.simplefilter("always")
+            try:
+                cli.main(args)
+            except SystemExit as exc:
+                code = exc.code
+            except BaseException as exc:  # noqa: BLE001 - a crash is what this test looks for
+                code = f"{type(exc).__name__}: {exc}"[:200]
         err = capsys.readouterr().err
         left = partial_files(folder)
-        if not outcome_is_clean(code, err) or left:
-            failures.append(f"#{mutant.index} {mutant.kind} {mutant.name}: {args[0]} -> {code!r}; "
-                            f"{err.strip().splitlines()[-1:] if err.strip() else ''}; partial {left}")
+        failure = failure_of(mutant, code, err, len(caught))
+        if failure or left:
+            last = err.strip().splitlines()[-1][:300] if err.strip() else ""
+            shown = f"{caught[0].category.__name__}: {caught[0].message}" if caught else last
+            failures.append(f"#{mutant.index} {mutant.kind} {mutant.name[:80]}: {args[0]} -> {failure or code!r}; "
+                            f"{shown}; partial {left}")
         shutil.rmtree(folder, ignore_errors=True)
         ran += 1
     assert not failures, f"{len(failures)} of {ran} mutants failed:\n" + "\n".join(failures[:20])

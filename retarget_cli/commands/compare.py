@@ -21,7 +21,7 @@ from .. import __version__
 from ..compare import METHOD_DEFINITIONS, METRIC_DEFINITIONS
 from ..config import bundled_data_dir
 from ..errors import RetargetError
-from .paths import bundled_sample_fallback
+from .paths import bundled_sample_fallback, is_file
 from .common import (BVH_SCALE, USER, examples_option, examples_provenance, package_path_option, read_options,
                      strict_option)
 
@@ -189,7 +189,7 @@ def _trained_examples_and_user(model: Path | None, session: Path, examples_file:
     recorded = options.get("examples")
     if examples_file is None and isinstance(recorded, dict) and recorded.get("path"):
         candidate = Path(recorded["path"])
-        if candidate.is_file() and sha256_of_file(candidate) == recorded.get("sha256"):
+        if is_file(candidate) and sha256_of_file(candidate) == recorded.get("sha256"):
             examples_file = candidate
             say.print(f"note: examples of {candidate} as the model was trained with them (pass --examples to change)",
                       markup=False, highlight=False)
@@ -229,13 +229,13 @@ def _defaults_from_model(model: Path | None, session: Path | None, config: str |
     loaded = load_model(model)
     if session is None:
         source = loaded.provenance.get("source_log") or {}
-        found = [Path(p) for p in (source.get("path"), source.get("absolute")) if p and Path(p).is_file()]
+        found = [Path(p) for p in (source.get("path"), source.get("absolute")) if p and is_file(p)]
         if not found:
             raise RetargetError(f"{model}: the session it was trained on ({source.get('path')}) is not here; "
                                 "pass SESSION.mcap")
         session = found[0]
     if config is None:
-        config = loaded.robot.config_path if Path(loaded.robot.config_path).is_file() else loaded.robot.name
+        config = loaded.robot.config_path if is_file(loaded.robot.config_path) else loaded.robot.name
     if prior is None and getattr(loaded.prior, "name", None):
         from ..priors import LinearPrior
 

@@ -34,6 +34,23 @@ def check_input(path: Path, what: str, option: str = "") -> None:
         raise RetargetError(f"{where}: is a folder, not a {what}")
 
 
+def is_file(path: object) -> bool:
+    """Whether ``path`` names an existing file; False, not an ``OSError``, for a name the file system
+    refuses (longer than it allows, a NUL in it): paths read from a model file or an option."""
+    try:
+        return Path(str(path)).is_file()
+    except (OSError, ValueError):
+        return False
+
+
+def exists(path: object) -> bool:
+    """``Path.exists`` that says False for a name the file system refuses (see ``is_file``)."""
+    try:
+        return Path(str(path)).exists()
+    except (OSError, ValueError):
+        return False
+
+
 def bundled_sample_fallback(session: Path | None) -> Path | None:
     """The SESSION argument of every command: ``sample_logs/NAME`` that is not here names the
     bundled copy of that sample when there is one (after a non-editable ``pip install`` the

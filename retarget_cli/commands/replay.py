@@ -20,7 +20,7 @@ import typer
 
 from .. import __version__
 from ..errors import RetargetError
-from .paths import bundled_sample_fallback
+from .paths import bundled_sample_fallback, is_file
 from .common import BVH_SCALE, USER, examples_option, package_path_option, read_options, strict_option
 
 DEFAULT_MODEL = Path("model.yaml")
@@ -276,7 +276,7 @@ def _session_path(session: Path | None, model: Any) -> Path:
         raise RetargetError("no SESSION given and no model.yaml here to name one; pass SESSION.mcap or --model MODEL.yaml")
     source = (model.provenance.get("source_log") or {})
     for candidate in (source.get("path"), source.get("absolute")):
-        if candidate and Path(candidate).is_file():
+        if candidate and is_file(candidate):
             return Path(candidate)
     raise RetargetError(f"{model.path}: its session log {source.get('path')!r} is not found; pass SESSION.mcap")
 
@@ -295,7 +295,7 @@ def _config_and_session(option: str | None, model: Any, session_path: Path, opti
         config = load_config(option)
     else:
         path = Path(model.robot.config_path)
-        config = load_config(path if path.is_file() else model.robot.name)
+        config = load_config(path if is_file(path) else model.robot.name)
     log = read(session_path, config, options)
     recorded = getattr(model, "robot", None) and model.robot.config_sha256
     if option is None and recorded and recorded != config.sha256:

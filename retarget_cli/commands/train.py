@@ -16,7 +16,7 @@ import typer
 from ..config import OPERATOR_ANGLES
 from ..console import config_label, emit_json, print_table
 from ..errors import RetargetError
-from .paths import bundled_sample_fallback
+from .paths import bundled_sample_fallback, exists
 from .common import BVH_SCALE, USER, examples_option, examples_provenance, no_examples_error, parse_drop, read_options, read_with_config, strict_option
 
 DEFAULT_MODEL = Path("model.yaml")
@@ -157,7 +157,7 @@ def _prior(option: str | None, robot: Any, log: Any) -> Any:
     if option in robot.priors:
         return LinearPrior.from_config(robot, option)
     path = Path(option)
-    if path.suffix in (".yaml", ".yml") or path.exists():
+    if path.suffix in (".yaml", ".yml") or exists(path):
         from .paths import check_input
 
         check_input(path, "model file", "--prior")
