@@ -58,8 +58,9 @@ def _handle(signum: int, frame: object) -> None:
 
 def install() -> Callable[[], None]:
     """Handle SIGINT and SIGTERM as described above; returns the function that puts the previous
-    handlers back (``cli.main`` calls it on the way out, for in-process callers). Forgets any
-    earlier interruption, unless the handlers were installed already (then a no-op). Outside the main thread (where handlers cannot be set) nothing changes."""
+    handlers back and forgets the interruption (``cli.main`` calls it on the way out, for in-process
+    callers). Forgets any earlier interruption, unless the handlers were installed already (then a
+    no-op). Outside the main thread (where handlers cannot be set) nothing changes."""
     global _received
     if threading.current_thread() is not threading.main_thread():
         return lambda: None
@@ -77,6 +78,8 @@ def install() -> Callable[[], None]:
             continue
 
     def restore() -> None:
+        global _received
+        _received = None  # the command is over: library use in this process starts afresh
         for signum, handler in previous.items():
             try:
                 signal.signal(signum, handler)

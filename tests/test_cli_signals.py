@@ -113,3 +113,36 @@ def test_bare_retarget_prints_the_help(monkeypatch, capsys) -> None:
     code, out, err = run_cli(monkeypatch, capsys)
     assert code == 2
     assert "Usage:" in err and "COMMAND [ARGS]" in err and "compare-kernels" in err and "Commands" in err
+
+
+def test_a_signal_ignored_at_start_stays_ignored() -> None:
+    # `retarget ... &` in a non-interactive shell starts with SIGINT ignored: Unix tools keep it so.
+    from retarget_cli import interrupts
+
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    term = signal.getsignal(signal.SIGTERM)
+    try:
+        restore = interrupts.install()
+        assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+        assert signal.getsignal(signal.SIGTERM) is not term  # handled
+        restore()
+        assert signal.getsignal(signal.SIGTERM) is term
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def test_a_deferred_step_finishes_then_stops() -> None:
+    from retarget_cli import interrupts
+
+    restore = interrupts.install()
+    try:
+        finished = False
+        with pytest.raises(interrupts.Interrupted):
+            with interrupts.deferred():
+                os.kill(os.getpid(), signal.SIGTERM)
+                time.sleep(0.05)  # the handler has run by now: recorded, not raised
+                finished = True
+        assert finished and interrupts.received() == signal.SIGTERM
+    finally:
+        restore()
+    assert interrupts.received() is None
