@@ -51,12 +51,12 @@ def executable() -> str:
     return str(beside) if beside.exists() else (found or "retarget")
 
 
-def classify(mutant, code: int | None, err: str, timed_out: bool) -> str:
+def classify(mutant, code: int | None, err: str, timed_out: bool, out: str = "") -> str:
     if timed_out:
         return "timeout"
     if "MemoryError" in err or (code is not None and code < 0):
         return "memory"
-    failure = failure_of(mutant, code, err)
+    failure = failure_of(mutant, code, err, out=out)
     if failure is not None:
         return failure
     return "exit 0" if code == 0 else "exit 2 one line"
@@ -72,17 +72,17 @@ def run_one(mutant, base, root: Path, timeout: float, memory: int, keep: bool) -
 
     env = {**os.environ, "COLUMNS": "200", "CI": "1", "PYTHONFAULTHANDLER": "0"}
     start = time.perf_counter()
-    child = subprocess.Popen([executable(), *args], cwd=folder, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+    child = subprocess.Popen([executable(), *args], cwd=folder, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                              preexec_fn=limit, env=env, start_new_session=True)
     timed_out = False
     try:
-        _, err_bytes = child.communicate(timeout=timeout)
+        out_bytes, err_bytes = child.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
         timed_out = True
         os.killpg(child.pid, signal.SIGKILL)
-        _, err_bytes = child.communicate()
+        out_bytes, err_bytes = child.communicate()
     err = err_bytes.decode("utf-8", "replace")
-    outcome = classify(mutant, child.returncode, err, timed_out)
+    outcome = classify(mutant, child.returncode, err, timed_out, out_bytes.decode("utf-8", "replace"))
     left = [str(p.relative_to(folder)) for p in partial_files(folder)]
     record = {"index": mutant.index, "kind": mutant.kind, "mutant": mutant.name, "command": args[0],
               "outcome": outcome, "code": child.returncode, "seconds": round(time.perf_counter() - start, 2),

@@ -565,11 +565,12 @@ def _examples_mutation(rng: random.Random, data: bytes) -> tuple[str, bytes]:
     return f"examples:joint-name@{match.start(1)}", data[:match.start(1)] + b"/j" + b"J" * HUGE_YAML + data[match.end(1):]
 
 
-def failure_of(mutant: Mutant, code: object, err: str, raw_warnings: int = 0) -> str | None:
+def failure_of(mutant: Mutant, code: object, err: str, raw_warnings: int = 0, out: str = "") -> str | None:
     """Why a run of ``mutant`` failed (None: it did not): "traceback", "other exit" (another code, or
     exit 2 without one ``error:`` line), "long line" (a stderr line of ``LINE_BOUND`` characters or
     more), "raw warning" (a Python warning shown, or ``raw_warnings`` caught in-process) or "silent
-    loss" (exit 0 where ``mutant.notice`` asks for a refusal or a matching ``warning:`` line)."""
+    loss" (exit 0 where ``mutant.notice`` asks for a refusal or a matching ``warning:`` line, on stderr
+    or, for ``inspect``'s report, stdout ``out``)."""
     if "Traceback" in err:
         return "traceback"
     if not outcome_is_clean(code, err):
@@ -579,7 +580,7 @@ def failure_of(mutant: Mutant, code: object, err: str, raw_warnings: int = 0) ->
     if raw_warnings or RAW_WARNING.search(err):
         return "raw warning"
     if mutant.notice is not None and code in (0, None):
-        warned = [line for line in err.splitlines() if line.startswith("warning:")]
+        warned = [line for line in (err + "\n" + out).splitlines() if line.startswith("warning:")]
         if mutant.notice == "refuse" or not any(re.search(mutant.notice, line) for line in warned):
             return "silent loss"
     return None

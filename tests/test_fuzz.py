@@ -155,9 +155,10 @@ def test_mutation_corpus_in_process(base, tmp_path, capsys, monkeypatch):
                 code = exc.code
             except BaseException as exc:  # noqa: BLE001 - a crash is what this test looks for
                 code = f"{type(exc).__name__}: {exc}"[:200]
-        err = capsys.readouterr().err
+        captured = capsys.readouterr()
+        err = captured.err
         left = partial_files(folder)
-        failure = failure_of(mutant, code, err, len(caught))
+        failure = failure_of(mutant, code, err, len(caught), captured.out)
         if failure or left:
             last = err.strip().splitlines()[-1][:300] if err.strip() else ""
             shown = f"{caught[0].category.__name__}: {caught[0].message}" if caught else last

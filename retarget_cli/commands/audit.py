@@ -16,7 +16,8 @@ from ..audit import AuditReport, AuditThresholds, audit_training, report_rows
 from ..console import console, emit_json, print_table
 from ..errors import RetargetError
 from .paths import bundled_sample_fallback
-from .common import BVH_SCALE, USER, examples_option, examples_provenance, load_inputs, read_options, strict_option
+from .common import (BVH_SCALE, USER, examples_option, examples_provenance, load_inputs, print_session_warnings,
+                     read_options, strict_option)
 
 _T = AuditThresholds()
 #: Shown after the options by ``retarget audit --help`` (defaults from ``AuditThresholds``).
@@ -96,6 +97,7 @@ def run(
     from ..retargeter import TrainingSettings
 
     inputs = load_inputs(session, config, prior, drop, examples_file, options=read_options(bvh_scale, user), strict=strict)
+    print_session_warnings(inputs.session)
     if not len(inputs.examples) and inputs.session.examples.skipped:  # every example skipped: say why
         from .common import no_examples_error
 

@@ -149,6 +149,18 @@ def check_damage(session: Any, strict: bool, path: Path | str | None = None) -> 
     stderr.print(f"[yellow]warning:[/yellow] {escape(f'{where}: {text}')}", highlight=False, soft_wrap=True)
 
 
+def print_session_warnings(session: Any) -> None:
+    """The reader's warnings about ``session`` (examples skipped, a truncated file, an uneven rate) as
+    ``warning:`` lines on stderr, for the commands whose report has no place for them (audit,
+    compare-kernels): an example left out must never be left out in silence."""
+    from rich.markup import escape
+
+    from ..console import stderr
+
+    for warning in getattr(session, "warnings", ()):
+        stderr.print(f"[yellow]warning:[/yellow] {escape(str(warning))}", highlight=False, soft_wrap=True)
+
+
 def damage_text(session: Any) -> str | None:
     """``damaged: N chunks, M frames lost (first fault)`` for a damaged log, None for an intact one
     (``sweep`` keeps it in its cache entry, so a ``--strict`` re-run refuses a cached session too)."""

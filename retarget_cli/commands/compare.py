@@ -22,8 +22,8 @@ from ..compare import METHOD_DEFINITIONS, METRIC_DEFINITIONS
 from ..config import bundled_data_dir
 from ..errors import RetargetError
 from .paths import bundled_sample_fallback, is_file
-from .common import (BVH_SCALE, USER, examples_option, examples_provenance, package_path_option, read_options,
-                     strict_option)
+from .common import (BVH_SCALE, USER, examples_option, examples_provenance, package_path_option,
+                     print_session_warnings, read_options, strict_option)
 
 # Installed, sample_logs/ ships inside the package (config.bundled_data_dir); in a checkout it is the repository's.
 BUNDLED_SAMPLE = bundled_data_dir("sample_logs") / "herb_unnatural.mcap"
@@ -112,6 +112,7 @@ def run(
             raise RetargetError(f"{exc} (config {Path(str(config)).stem} is the model's; pass --config, "
                                 "or a model trained for this log's robot)") from None
         raise
+    print_session_warnings(inputs.session)
     base = _base_settings(inputs.config.kernel, trained_with, learning_rate, regularization)
     if far_distance is not None and not (np.isfinite(far_distance) and far_distance > 0):
         raise RetargetError(f"--far-distance must be a finite number > 0, got {far_distance!r}")
