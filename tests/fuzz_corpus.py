@@ -85,7 +85,7 @@ class Mutant:
     data: bytes
     index: int
     #: What the run must do about the damage: None (anything clean), "refuse" (exit 2), or a regex that
-    #: a ``warning:`` line must match when it exits 0 (else it is a silent loss).
+    #: what it prints must match when it exits 0 (else it is a silent loss; see ``failure_of``).
     notice: str | None = None
 
     def write(self, folder: Path, base: Base) -> Path:
@@ -252,10 +252,10 @@ def _notice(name: str) -> str | None:
     """What a run must do about mutant ``name`` (``Mutant.notice``)."""
     if name.startswith("yaml:duplicate-key"):
         return "refuse"  # the value kept would be a guess
-    if name.startswith("examples:time") and not name.endswith(("=30.5e-300", "=1e-300")):
-        return r"example"  # out of range or not a time: skipped with a warning naming it, or refused
+    if name.startswith("examples:time") and not name.endswith("=1e-300"):
+        return r"example \d+ \(number \d+\) at t=\S+ s skipped"  # out of range: skipped, saying so, or refused
     if name.startswith("mcap:log-time"):
-        return r"damage|time|lost|skipped"  # a message past int64's nanoseconds: refused or counted
+        return r"damage|lost|skipped|beyond"  # a message past int64's nanoseconds: refused or counted
     return None
 
 
@@ -420,7 +420,8 @@ def _text_mutation(rng: random.Random, data: bytes) -> tuple[str, bytes]:
 
 
 def _yaml_mutation(rng: random.Random, data: bytes) -> tuple[str, bytes]:
-    how = rng.choice(["number", "number", "value", "value", "bomb", "anchor", "duplicate-key", "huge-name", "huge-key"])
+    how = rng.choice(["number", "number", "value", "value", "bomb", "anchor", "duplicate-key", "duplicate-key", "huge-name",
+                      "huge-key"])
     if how == "number":
         found = list(_NUMBER.finditer(data))
         match = rng.choice(found)
@@ -569,8 +570,8 @@ def failure_of(mutant: Mutant, code: object, err: str, raw_warnings: int = 0, ou
     """Why a run of ``mutant`` failed (None: it did not): "traceback", "other exit" (another code, or
     exit 2 without one ``error:`` line), "long line" (a stderr line of ``LINE_BOUND`` characters or
     more), "raw warning" (a Python warning shown, or ``raw_warnings`` caught in-process) or "silent
-    loss" (exit 0 where ``mutant.notice`` asks for a refusal or a matching ``warning:`` line, on stderr
-    or, for ``inspect``'s report, stdout ``out``)."""
+    loss" (exit 0 where ``mutant.notice`` asks for a refusal, or for words that say what was left
+    out, found on stderr or in the report on stdout ``out``: a warning line, a table's note)."""
     if "Traceback" in err:
         return "traceback"
     if not outcome_is_clean(code, err):
@@ -580,8 +581,8 @@ def failure_of(mutant: Mutant, code: object, err: str, raw_warnings: int = 0, ou
     if raw_warnings or RAW_WARNING.search(err):
         return "raw warning"
     if mutant.notice is not None and code in (0, None):
-        warned = [line for line in (err + "\n" + out).splitlines() if line.startswith("warning:")]
-        if mutant.notice == "refuse" or not any(re.search(mutant.notice, line) for line in warned):
+        said = " ".join(re.sub(r"[│┃]", " ", err + "\n" + out).split())  # a table cell's text read across its lines
+        if mutant.notice == "refuse" or not re.search(mutant.notice, said):
             return "silent loss"
     return None
 

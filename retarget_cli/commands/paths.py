@@ -82,8 +82,8 @@ def check_output(target: Path | None, option: str, example: str = "out") -> None
     if target is None:
         return
     target = Path(target)
+    folder = output_folder(target, option, example)  # a folder given, or a missing one: said first
     _check_extension(target, option, Path(example).suffix)
-    folder = output_folder(target, option, example)
     try:
         fd, probe = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".probe", dir=folder)
     except OSError as exc:
