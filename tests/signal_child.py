@@ -5,7 +5,8 @@
 - ``import:MODULE``: when MODULE is first imported;
 - ``open:END``: when a file whose path ends with END is opened (the session log, ``.partial``: an
   output's temporary file), through Python's audit events;
-- ``rename``: when a file is about to be renamed (an output put into place: audit event ``os.rename``);
+- ``rename:END``: when a file is about to be renamed onto a path ending with END (an output put
+  into place: audit event ``os.rename``);
 - ``call:MODULE.FUNCTION``: when that Python function is first called (a profile hook: slower);
 
 with ``group:`` in front to signal the whole process group (as a terminal's Ctrl-C does) instead of
@@ -52,7 +53,7 @@ def _arm(when: str, sig: int) -> None:
         event = "open" if kind == "open" else "os.rename"
 
         def audit(what, args):
-            if what == event and not fired and (kind == "rename" or str(args[0]).endswith(name)):
+            if what == event and not fired and str(args[1 if kind == "rename" else 0]).endswith(name):
                 fire()
 
         sys.addaudithook(audit)

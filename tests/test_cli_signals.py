@@ -45,7 +45,7 @@ def _expect_stopped(result: subprocess.CompletedProcess, sig: str, folder: Path)
     ("open:.mcap", "SIGTERM"),  # reading the session log
     ("call:retarget_cli.retargeter.train", "SIGINT"),  # training
     ("open:.partial", "SIGINT"),  # the model's temporary file is being written
-    ("rename", "SIGTERM"),  # the finished model is about to be renamed into place
+    ("rename:model.yaml", "SIGTERM"),  # the finished model is about to be renamed into place
 ])
 def test_train_stopped_at_any_moment_writes_nothing(tmp_path, when, sig) -> None:
     out = tmp_path / "out"
