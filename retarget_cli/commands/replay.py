@@ -448,7 +448,7 @@ def _suggestions(inputs: _Inputs, result: Any, times: Sequence[float], prior_onl
         values = {name: float(v) for name, v in zip(plan.joint_names, main.raw[frame])}
         entries.append((float(requested), (int(plan.times_ns[frame]) - t0) * 1e-9, frame, values))
     target = inputs.examples_file or _model_examples_file(inputs.model) or Path("corrections.yaml")
-    return _Suggestions(plan.primary, tuple(entries), target, target.is_file(),
+    return _Suggestions(plan.primary, tuple(entries), target, is_file(target),
                         _retrain_command(inputs, target, prior_only))
 
 
