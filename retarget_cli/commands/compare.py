@@ -22,9 +22,9 @@ from ..compare import (BOOTSTRAP_RESAMPLES, METHOD_DEFINITIONS, METRIC_DEFINITIO
                        SENSITIVITY_REGULARIZATIONS)
 from ..config import bundled_data_dir
 from ..errors import RetargetError
-from .paths import bundled_sample_fallback
-from .common import (BVH_SCALE, JOINT_MAP, USER, examples_option, examples_provenance, package_path_option, read_options,
-                     strict_option)
+from .paths import bundled_sample_fallback, is_file
+from .common import (BVH_SCALE, JOINT_MAP, USER, examples_option, examples_provenance, package_path_option,
+                     print_session_warnings, read_options, strict_option)
 from .paths import figures_option, make_folder
 from .common import XACRO_ARG
 
@@ -142,6 +142,7 @@ def run(
             raise RetargetError(f"{exc} (config {Path(str(config)).stem} is the model's; pass --config, "
                                 "or a model trained for this log's robot)") from None
         raise
+    print_session_warnings(inputs.session)
     base = _base_settings(inputs.config.kernel, trained_with, learning_rate, regularization)
     if far_distance is not None and not (np.isfinite(far_distance) and far_distance > 0):
         raise RetargetError(f"--far-distance must be a finite number > 0, got {far_distance!r}")
@@ -236,7 +237,7 @@ def _trained_examples_and_user(model: Path | None, session: Path, examples_file:
     recorded = options.get("examples")
     if examples_file is None and isinstance(recorded, dict) and recorded.get("path"):
         candidate = Path(recorded["path"])
-        if candidate.is_file() and sha256_of_file(candidate) == recorded.get("sha256"):
+        if is_file(candidate) and sha256_of_file(candidate) == recorded.get("sha256"):
             examples_file = candidate
             say.print(f"note: examples of {candidate} as the model was trained with them (pass --examples to change)",
                       markup=False, highlight=False)
@@ -276,13 +277,13 @@ def _defaults_from_model(model: Path | None, session: Path | None, config: str |
     loaded = load_model(model)
     if session is None:
         source = loaded.provenance.get("source_log") or {}
-        found = [Path(p) for p in (source.get("path"), source.get("absolute")) if p and Path(p).is_file()]
+        found = [Path(p) for p in (source.get("path"), source.get("absolute")) if p and is_file(p)]
         if not found:
             raise RetargetError(f"{model}: the session it was trained on ({source.get('path')}) is not here; "
                                 "pass SESSION.mcap")
         session = found[0]
     if config is None:
-        config = loaded.robot.config_path if Path(loaded.robot.config_path).is_file() else loaded.robot.name
+        config = loaded.robot.config_path if is_file(loaded.robot.config_path) else loaded.robot.name
     if prior is None and getattr(loaded.prior, "name", None):
         from ..priors import LinearPrior
 

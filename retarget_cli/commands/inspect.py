@@ -48,7 +48,7 @@ def run(
     from ..logs.reader import read_log
     from ..logs.summary import summarize
 
-    robot = load_robot_config(config or DEFAULT_CONFIG)
+    robot = load_robot_config(DEFAULT_CONFIG if config is None else config)  # --config "" is an error, not herb
     if joint_map == "-":
         _print_joint_map(session, robot)
         return

@@ -20,7 +20,7 @@ import typer
 
 from .. import __version__
 from ..errors import RetargetError
-from .paths import bundled_sample_fallback
+from .paths import bundled_sample_fallback, is_file
 from .common import BVH_SCALE, JOINT_MAP, USER, examples_option, package_path_option, read_options, strict_option
 from .common import XACRO_ARG
 
@@ -326,7 +326,7 @@ def _session_path(session: Path | None, model: Any) -> Path:
         raise RetargetError("no SESSION given and no model.yaml here to name one; pass SESSION.mcap or --model MODEL.yaml")
     source = (model.provenance.get("source_log") or {})
     for candidate in (source.get("path"), source.get("absolute")):
-        if candidate and Path(candidate).is_file():
+        if candidate and is_file(candidate):
             return Path(candidate)
     raise RetargetError(f"{model.path}: its session log {source.get('path')!r} is not found; pass SESSION.mcap")
 
@@ -345,7 +345,7 @@ def _config_and_session(option: str | None, model: Any, session_path: Path, opti
         config = load_config(option)
     else:
         path = Path(model.robot.config_path)
-        config = load_config(path if path.is_file() else model.robot.name)
+        config = load_config(path if is_file(path) else model.robot.name)
     log = read(session_path, config, options)
     recorded = getattr(model, "robot", None) and model.robot.config_sha256
     if option is None and recorded and recorded != config.sha256:
@@ -498,7 +498,7 @@ def _suggestions(inputs: _Inputs, result: Any, times: Sequence[float], prior_onl
         values = {name: float(v) for name, v in zip(plan.joint_names, main.raw[frame])}
         entries.append((float(requested), (int(plan.times_ns[frame]) - t0) * 1e-9, frame, values))
     target = inputs.examples_file or _model_examples_file(inputs.model) or Path("corrections.yaml")
-    return _Suggestions(plan.primary, tuple(entries), target, target.is_file(),
+    return _Suggestions(plan.primary, tuple(entries), target, is_file(target),
                         _retrain_command(inputs, target, prior_only))
 
 

@@ -49,7 +49,7 @@ from typing import Mapping
 
 import numpy as np
 
-from ..errors import RetargetError, clipped
+from ..errors import RetargetError, clipped, listed
 from ..session import SKELETON_JOINTS, Examples, Session, StreamInfo
 from .joint_map import format_joint_map
 from .rig import NotHuman, RoleMap, find_roles

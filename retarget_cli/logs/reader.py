@@ -75,7 +75,7 @@ import numpy as np
 from mcap.records import Channel, Message, Metadata, Schema
 
 from ..config import RobotConfig, SessionDefaults
-from ..errors import RetargetError, clipped
+from ..errors import RetargetError, clipped, listed, short_repr
 from ..session import (EXAMPLES_TOPIC, INTENDED_TOPIC, SKELETON_JOINTS, Examples, LogDamage, Session, StreamInfo, nearest_frames,
                        rate_warnings)
 from . import decoders, formats, operator, protobuf, ros1, schemas
