@@ -12,12 +12,15 @@ Flags (``FLAG_KINDS``), thresholds in ``AuditThresholds`` (radians in operator a
   pose grows by more than ``side_effect`` rad when the example is taken while another joint's shrinks
   (an example that fixes nothing is a ``worse``, not a side-effect). Without it: the correction
   ``r = q_i - f(x_i)`` is concentrated in a few joints (the smallest set carrying ``focus_share`` of
-  ``|r|^2``) and also moves another joint by more than ``side_effect`` rad.
+  ``|r|^2``) and also moves another joint by more than ``side_effect`` rad. Either way only joints
+  the example does not name are judged (a named joint is one the user asked to move), except in
+  an example naming every joint, a whole recorded pose, where all are (``judged_joints``).
 - ``conflict``: an earlier example lies within ``conflict_distance`` in operator space but asks for an
   offset differing by at least ``conflict_offset`` in some joint; the pair implies a curvature of at
   least ``2*delta/d^2`` (a parabola from one to the other), reported beside the bound ``c``.
 - ``limits``: a named target lies outside the robot's joint limits (the robot would be clamped).
-- ``bound``: after the example, the achieved maximum curvature near it exceeds ``bound_factor * c``
+- ``bound``: after the example, the achieved curvature near it (``learner.local_curvature``: at its
+  centre and the midpoints with its close neighbours, O(m)) exceeds ``bound_factor * c``
   (fixed-curvature policy; default 2.5c, more than any pair of terms reaches, 2c: three or more
   terms crowd the spot): the function cannot reach this target within its curvature bound.
 - ``unreachable``: after the update the function still misses the target by more than
@@ -48,7 +51,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .learner import FixedCurvature, FixedWidth, OffsetLearner, max_curvature
+from .learner import FixedCurvature, FixedWidth, OffsetLearner, local_curvature
 
 FLAG_KINDS = ("side-effect", "conflict", "limits", "bound", "unreachable", "wide", "worse")
 
@@ -111,6 +114,7 @@ class AuditInput:
     workspace_prior: np.ndarray | None = None
     workspace_intended: np.ndarray | None = None
     intended_x: np.ndarray | None = None  # (E, n) the intended pose at each example's frame
+    curvature_after: np.ndarray | None = None  # (E,) local_curvature after each example, if measured (NaN: not)
 
 
 def audit_examples(audit: AuditInput, thresholds: AuditThresholds = AuditThresholds()) -> list[AuditFlag]:
@@ -119,34 +123,69 @@ def audit_examples(audit: AuditInput, thresholds: AuditThresholds = AuditThresho
                             regularization=audit.regularization, budget=audit.budget)
     offsets = audit.targets - audit.prior_x  # (E, n) offset targets, NaN where not named
     flags: list[AuditFlag] = []
+    workspace = _workspace_offset(audit, learner)
     for i in range(audit.x.shape[0]):  # a loop over examples: each check needs the function before it
         number = int(audit.numbers[i])
         named = np.isfinite(offsets[i])
-        before = learner.predict(audit.x[i][None, :])[0]
+        before = learner.predict_one(audit.x[i])
         residual = np.where(named, offsets[i] - before, 0.0)
         if audit.intended_x is None:
-            flags += check_side_effect(number, residual, audit.joint_names, thresholds)
+            flags += check_side_effect(number, residual, audit.joint_names, thresholds, named)
         flags += check_conflict(i, audit, offsets, thresholds, _bound(audit.policy))
         flags += check_limits(number, audit.targets[i], audit.limits, audit.joint_names)
-        workspace_before = _workspace_offset(audit, learner)
-        learner.update(audit.x[i], np.where(named, offsets[i], before))
-        flags += _after_checks(number, i, audit, learner, before, workspace_before, thresholds)
+        workspace_before = workspace
+        evicting = _evicted_terms(learner)
+        report = learner.update(audit.x[i], np.where(named, offsets[i], before))
+        workspace = _updated_workspace(audit, workspace_before, learner, report.width, evicting)
+        flags += _after_checks(number, i, audit, learner, before, workspace_before, workspace, thresholds)
     return flags
 
 
+def _evicted_terms(learner: OffsetLearner) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The terms the next update's budget drops (oldest first), before its decay; None if none."""
+    if learner.budget is None or learner.n_terms < learner.budget:
+        return None
+    n = learner.n_terms - learner.budget + 1
+    return learner.centres[:n], learner.coefficients[:n], learner.widths[:n]
+
+
+def _term_values(X: np.ndarray, centres: np.ndarray, coefficients: np.ndarray, widths: np.ndarray) -> np.ndarray:
+    """``(W, n)`` the sum of the given terms at ``X (W, d)``; widths ``(t,)`` or ``(t, n)``."""
+    sq = np.einsum("wtd,wtd->wt", X[:, None, :] - centres[None], X[:, None, :] - centres[None])
+    if widths.ndim == 1:
+        return np.exp(-0.5 * sq * widths[None, :]) @ coefficients
+    return np.einsum("wtn,tn->wn", np.exp(-0.5 * sq[:, :, None] * widths[None]), coefficients)
+
+
+def _updated_workspace(audit: AuditInput, before: np.ndarray | None, learner: OffsetLearner,
+                       width: float | np.ndarray, evicted: tuple[np.ndarray, np.ndarray, np.ndarray] | None
+                       ) -> np.ndarray | None:
+    """The offset over the workspace after an update, from the one before it in O(W) (not O(W m)):
+    NORMA decays every old term by one factor, drops the evicted ones and appends one term."""
+    if before is None:
+        return None
+    X = audit.workspace_x
+    factor = 1.0 - learner.learning_rate * learner.regularization
+    kept = before if evicted is None else before - _term_values(X, *evicted)
+    newest = learner.centres[-1:], learner.coefficients[-1:], np.asarray(width, dtype=float)[None]
+    return kept * factor + _term_values(X, *newest)
+
+
 def _after_checks(number: int, i: int, audit: AuditInput, learner: OffsetLearner, before: np.ndarray,
-                  workspace_before: np.ndarray | None, thresholds: AuditThresholds) -> list[AuditFlag]:
+                  workspace_before: np.ndarray | None, workspace_after: np.ndarray | None,
+                  thresholds: AuditThresholds) -> list[AuditFlag]:
     """The checks that look at the function once example ``i`` is taken (``before``: o(x_i) before)."""
     target = audit.targets[i] - audit.prior_x[i]
     after = learner.predict(audit.x[i][None, :])[0]
     flags = check_unreachable(number, np.where(np.isfinite(target), target - after, 0.0), thresholds)
     if audit.intended_x is not None:
         intended = audit.intended_x[i] - audit.prior_x[i]
-        flags += check_side_effect_intended(number, before, after, intended, audit.joint_names, thresholds)
+        flags += check_side_effect_intended(number, before, after, intended, audit.joint_names, thresholds,
+                                            np.isfinite(target))
         flags += check_worse_at_example(number, before, after, intended, thresholds)
-    flags += check_bound(number, audit.x[i], learner, audit.policy, thresholds)
-    if workspace_before is not None:
-        workspace_after = _workspace_offset(audit, learner)
+    known = None if audit.curvature_after is None else float(audit.curvature_after[i])
+    flags += check_bound(number, audit.x[i], learner, audit.policy, thresholds, known)
+    if workspace_before is not None and workspace_after is not None:
         size = float(np.max(np.abs(np.asarray(learner.coefficients)[-1]))) if learner.n_terms else 0.0
         flags += check_wide(number, workspace_before, workspace_after, size, thresholds)
         flags += check_worse_region(number, audit, workspace_before, workspace_after, thresholds)
@@ -160,9 +199,23 @@ def _bound(policy: FixedWidth | FixedCurvature) -> float | None:
 # ----------------------------------------------------------------------------- the checks
 
 
+def judged_joints(named: np.ndarray | None, n: int) -> np.ndarray:
+    """``(n,)`` bool: the joints a side-effect check may name for an example naming ``named``.
+
+    A joint the example names is one the user asked to move, so it is never a side effect; an
+    example naming every joint is a whole recorded pose (the paper's case: the user attended to a
+    few joints and the pose carried the others along), so there every joint is judged.
+    """
+    if named is None or np.all(named):
+        return np.ones(n, dtype=bool)
+    return ~np.asarray(named, dtype=bool)
+
+
 def check_side_effect(number: int, residual: np.ndarray, joint_names: Sequence[str],
-                      thresholds: AuditThresholds) -> list[AuditFlag]:
-    """Focus side-effect: a correction concentrated in some joints that also moves another one."""
+                      thresholds: AuditThresholds, named: np.ndarray | None = None) -> list[AuditFlag]:
+    """Focus side-effect: a correction concentrated in some joints that also moves another one,
+    one the example does not name (``judged_joints``)."""
+    judged = judged_joints(named, len(residual))
     magnitude = np.abs(residual)
     total = float(np.sum(magnitude ** 2))
     if total == 0.0:
@@ -173,7 +226,7 @@ def check_side_effect(number: int, residual: np.ndarray, joint_names: Sequence[s
     if n_focus > len(residual) // 2:
         return []  # spread over most joints: a broad correction, not one focused on a few
     focus, others = order[:n_focus], order[n_focus:]
-    side = [int(j) for j in others if magnitude[j] > thresholds.side_effect]
+    side = [int(j) for j in others if magnitude[j] > thresholds.side_effect and judged[j]]
     if not side:
         return []
     names = lambda idx: ", ".join(f"{joint_names[j]} by {residual[j]:+.2f}" for j in idx)  # noqa: E731
@@ -188,7 +241,8 @@ def check_side_effect(number: int, residual: np.ndarray, joint_names: Sequence[s
 
 
 def check_side_effect_intended(number: int, before: np.ndarray, after: np.ndarray, intended: np.ndarray,
-                               joint_names: Sequence[str], thresholds: AuditThresholds) -> list[AuditFlag]:
+                               joint_names: Sequence[str], thresholds: AuditThresholds,
+                               named: np.ndarray | None = None) -> list[AuditFlag]:
     """Focus side-effect against the intended pose at the example: some joint moved away from it.
 
     ``before``/``after``/``intended``: offsets ``(n,)`` at the example's pose. A joint whose error
@@ -198,7 +252,7 @@ def check_side_effect_intended(number: int, before: np.ndarray, after: np.ndarra
     ok = np.isfinite(intended)
     error_before = np.where(ok, np.abs(before - intended), 0.0)
     error_after = np.where(ok, np.abs(after - intended), 0.0)
-    worse = np.flatnonzero(error_after - error_before > thresholds.side_effect)
+    worse = np.flatnonzero((error_after - error_before > thresholds.side_effect) & judged_joints(named, len(before)))
     better = np.flatnonzero(error_before - error_after > thresholds.side_effect / 3)
     if worse.size == 0 or better.size == 0:  # nothing fixed: a plain wrong example ("worse"), no side-effect
         return []
@@ -258,12 +312,14 @@ def check_limits(number: int, target: np.ndarray, limits: np.ndarray, joint_name
 
 
 def check_bound(number: int, x: np.ndarray, learner: OffsetLearner, policy: FixedWidth | FixedCurvature,
-                thresholds: AuditThresholds) -> list[AuditFlag]:
-    """Fixed curvature only: the achieved curvature near the example after taking it."""
+                thresholds: AuditThresholds, achieved: float | None = None) -> list[AuditFlag]:
+    """Fixed curvature only: the achieved curvature near the example after taking it
+    (``achieved``: that value when already measured, as training's rows do; else measured here)."""
     bound = _bound(policy)
     if bound is None or learner.n_terms == 0:
         return []
-    achieved = float(max_curvature(learner, x[None, :]))
+    if achieved is None or not np.isfinite(achieved):
+        achieved = local_curvature(learner)  # the newest term is this example's: O(m), no search
     if achieved <= thresholds.bound_factor * bound:
         return []
     return [AuditFlag(
@@ -399,14 +455,16 @@ class AuditReport:
 
 def audit_training(examples: Any, prior: Any, settings: Any, limits: np.ndarray,
                    frames_x: np.ndarray | None = None, intended: np.ndarray | None = None,
-                   thresholds: AuditThresholds = AuditThresholds()) -> AuditReport:
+                   thresholds: AuditThresholds = AuditThresholds(), trained: Any = None) -> AuditReport:
     """Audit the used examples of a ``retargeter.ExampleSet`` as ``settings`` would train them.
 
     ``prior``: a ``priors.Prior``; ``settings``: ``retargeter.TrainingSettings`` (its policy, learning
     rate, regularisation and budget; the audit always replays online, in time order);
     ``frames_x`` ``(F, 4)`` the session's arm angles and ``intended`` ``(F, n)`` its intended poses
     (either may be None: the workspace checks are then skipped). Examples with undefined arm
-    angles are skipped (train refuses them by name).
+    angles are skipped (train refuses them by name). ``trained``: the ``retargeter.TrainingResult``
+    of the same examples and settings (online), whose rows already hold the curvature after each
+    example (the same learner replayed: the audit then does not measure it again).
     """
     used = np.flatnonzero(examples.used & np.isfinite(examples.x).all(axis=1))
     used = used[np.argsort(examples.times_ns[used], kind="stable")]
@@ -426,9 +484,18 @@ def audit_training(examples: Any, prior: Any, settings: Any, limits: np.ndarray,
         learning_rate=settings.learning_rate, regularization=settings.regularization, budget=settings.budget,
         workspace_x=workspace_x, workspace_prior=workspace_prior, workspace_intended=workspace_intended,
         intended_x=_intended_at(examples.frame_index[used], intended),
+        curvature_after=_row_curvatures(trained, examples.numbers[used]),
     )
     flags = audit_examples(audit, thresholds) if len(used) else []
     return AuditReport(tuple(flags), tuple(int(n) for n in audit.numbers), thresholds, settings.policy)
+
+
+def _row_curvatures(trained: Any, numbers: np.ndarray) -> np.ndarray | None:
+    """The training rows' curvature after each of ``numbers`` (online training only), else None."""
+    if trained is None or getattr(trained, "snapshots", None) is None:
+        return None
+    by_number = {row.number: row.max_curvature for row in trained.rows if not row.dropped}
+    return np.array([by_number.get(int(n), np.nan) for n in numbers], dtype=float)
 
 
 def _intended_at(frames: np.ndarray, intended: np.ndarray | None) -> np.ndarray | None:

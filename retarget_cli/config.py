@@ -21,8 +21,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
 from .errors import RetargetError, short_repr
 from .fileio import sha256_of_file
+from .numbers import ms_to_ns
 from .safe_yaml import CONFIG_LIMITS, load_yaml
 
 SCHEMA_VERSION = 1
@@ -525,4 +527,6 @@ def _validate_session(session: Any, where: str) -> SessionDefaults:
     values["example_tolerance_ms"] = _positive(values["example_tolerance_ms"], where, "session.example_tolerance_ms")
     values["min_confidence"] = _positive(values["min_confidence"], where, "session.min_confidence", allow_zero=True)
     values["frame_window_ms"] = _positive(values["frame_window_ms"], where, "session.frame_window_ms", allow_zero=True)
+    for key in ("example_tolerance_ms", "frame_window_ms"):  # they become int64 ns: numbers.MAX_DURATION_MS
+        ms_to_ns(values[key], f"{where}: 'session.{key}'")
     return SessionDefaults(**values)

@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import shutil
 import sys
 from collections.abc import Iterable, Iterator, Sequence
@@ -79,9 +80,40 @@ def print_table(title: str, columns: Sequence[str], rows: Iterable[Sequence[Any]
             # A group that cannot fit (one very wide text column) lets rich wrap that text between words.
             exact = natural[i] if fixed or i == 0 else None
             table.add_column(str(columns[i]), overflow="fold", min_width=exact, max_width=exact)
-        for row in cells:
-            table.add_row(*(row[i] if i < len(row) else "" for i in group))
+        group_cells = [[row[i] if i < len(row) else "" for i in group] for row in cells]
+        if fixed and len(group_cells) > _FAST_ROWS and _print_long(out, table, group_cells, [natural[i] for i in group]):
+            continue
+        for row in group_cells:
+            table.add_row(*row)
         out.print(table)
+
+
+#: Tables longer than this print their body lines directly (rich lays out ~3 ms per row: 10,000
+#: training rows took half a minute), checked against rich's own rendering of the first row.
+_FAST_ROWS = 200
+_MARKUP = re.compile(r"\[[a-zA-Z#/@]|:\S+?:|[^\x20-\x7e]")  # what rich would interpret or measure specially
+
+
+def _print_long(out: Console, table: Table, rows: list[list[str]], widths: list[int]) -> bool:
+    """Print ``table`` (columns defined, no rows) with ``rows`` as rich would, its body lines
+    written directly: rich renders the title, header and first row, and every later row is the
+    same ``│ cell │`` line with plain, padded cells. False (nothing printed) when a cell holds
+    text rich would interpret (markup, emoji codes, wide characters) or the first row's line differs."""
+    if any(_MARKUP.search(cell) for row in rows for cell in row):
+        return False
+    table.add_row(*rows[0])
+    with out.capture() as capture:
+        out.print(table)
+    lines = capture.get().split("\n")
+    if lines and lines[-1] == "":
+        lines.pop()
+    line = lambda row: "│ " + " │ ".join(c.ljust(w) for c, w in zip(row, widths)) + " │"  # noqa: E731
+    if len(lines) < 2 or lines[-2] != line(rows[0]):
+        return False
+    body = "\n".join(line(row) for row in rows[1:])
+    out.file.write("\n".join(lines[:-1]) + "\n" + body + "\n" + lines[-1] + "\n")
+    out.file.flush()
+    return True
 
 
 #: What rich's default table adds around a cell's text: one space each side and one border.

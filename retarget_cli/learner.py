@@ -63,6 +63,7 @@ __all__ = [
     "UpdateReport",
     "curvature_report",
     "hessians",
+    "local_curvature",
     "make_policy",
     "max_curvature",
     "second_derivatives",
@@ -73,6 +74,11 @@ _TINY = float(np.finfo(float).tiny)  # smallest normal float: floor for widths (
 _INITIAL_CAPACITY = 16
 _DIRECT_PREDICT_MAX = 64  # batches up to this many rows use exact differences, larger ones GEMM
 _CHUNK_ELEMENTS = 1 << 20  # (rows x terms) per predict chunk: ~8 MB of float64
+#: (points x terms x outputs) per block of shared-width Hessians. OpenBLAS runs a GEMM above 2^18
+#: multiply-adds (M*N*K) on several threads, and on a busy machine those threads wait for each other:
+#: a 5,000-term curvature report took 20 s instead of 3.3 s. Below it, one thread and cache-sized
+#: temporaries (2 MB).
+_SHARED_BLOCK = 1 << 18
 
 
 class LearnerParameterError(RetargetError, ValueError):
@@ -813,10 +819,41 @@ def _hessian_stack(C: np.ndarray, a: np.ndarray, w: np.ndarray, P: np.ndarray) -
     """
     delta = P[..., None, :] - C  # (..., m, d_in)
     sq = np.einsum("...md,...md->...m", delta, delta)
-    akw = a * w * np.exp(-0.5 * w * sq)
+    akw = a * w * _kernel(w * sq)
     delta = delta * np.sqrt(w)[..., None]
     H = np.matmul(np.swapaxes(delta * akw[..., None], -1, -2), delta)
     H -= akw.sum(axis=-1)[..., None, None] * np.eye(C.shape[1])
+    return H
+
+
+def _kernel(wsq: np.ndarray) -> np.ndarray:
+    """``exp(-0.5 w |d|^2)`` from ``w |d|^2``, exactly 0 where the exponent is below
+    ``-_NEGLIGIBLE_EXPONENT`` (the term's Hessian there is below ~3e-16 of its own curvature):
+    the underflowing values would otherwise be subnormal floats, on which every later multiply and
+    sum runs ~100x slower (a 5,000-example curvature report took 20 s instead of 1)."""
+    out = np.exp(-0.5 * wsq)
+    out[wsq > 2.0 * _NEGLIGIBLE_EXPONENT] = 0.0
+    return out
+
+
+def _hessians_shared_width(C: np.ndarray, A: np.ndarray, w: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """Hessians ``(p, J, d_in, d_in)`` at ``P (p, d_in)`` of the outputs with coefficients ``A (m, J)``
+    when every output shares the term widths ``w (m,)``: the kernel values are computed once for all
+    outputs and each of the ``d_in (d_in + 1) / 2`` distinct entries is one GEMM ``(p, m) @ (m, J)``
+    (2-3x faster than per-output stacks; keep ``p * m`` cache-sized, ``_norms_at`` does).
+
+    Per term ``a k (w^2 dd^T - w I)`` as ``a (w k) (sqrt(w) d)(sqrt(w) d)^T``: ``w^2`` alone overflows
+    for ``w > 1e154``."""
+    p, d = P.shape
+    delta = P[:, None, :] - C[None]  # (p, m, d)
+    wk = w * _kernel(w * np.einsum("pmd,pmd->pm", delta, delta))  # (p, m)
+    scaled = np.moveaxis(delta * np.sqrt(w)[None, :, None], 2, 0)  # (d, p, m)
+    H = np.empty((p, A.shape[1], d, d))
+    for e in range(d):  # loops over the input dimensions (4), not over points or terms
+        weighted = scaled[e] * wk
+        for f in range(e, d):
+            H[:, :, e, f] = H[:, :, f, e] = (weighted * scaled[f]) @ A
+    H -= (wk @ A)[:, :, None, None] * np.eye(d)
     return H
 
 
@@ -838,7 +875,7 @@ def _directional(
     outputs given by ``a, w (..., m)``, and the index into ``U`` attaining it."""
     delta = P[..., None, :] - C  # (..., m, d_in)
     sq = np.einsum("...md,...md->...m", delta, delta)
-    akw = a * w * np.exp(-0.5 * w * sq)
+    akw = a * w * _kernel(w * sq)
     # w^2 (u.d)^2 as (a w k) * (w (u.d)^2): w^2 alone overflows for w > 1e154 (inf * 0 = NaN).
     proj2 = np.matmul(delta * np.sqrt(w)[..., None], U.T) ** 2  # (..., m, k)
     vals = np.abs(np.matmul(akw[..., None, :], proj2)[..., 0, :] - akw.sum(axis=-1)[..., None])
@@ -854,24 +891,114 @@ def _direction_at(C: np.ndarray, a: np.ndarray, w: np.ndarray, x: np.ndarray, U:
     return vec[:, int(np.argmax(np.abs(ev)))].copy()
 
 
+def _nearest_pairs(C: np.ndarray, sig: np.ndarray, neighbours: int) -> tuple[np.ndarray, np.ndarray]:
+    """Unique pairs ``i < j`` where ``j`` is among ``i``'s ``neighbours`` nearest centres (or ``i`` among
+    ``j``'s) and within 4 sigma of each other (the wider term's sigma).
+
+    Blocked over rows (``(rows, m)`` distances at a time, ~8 MB): memory O(m) per row block, time
+    O(m^2) in total and no sort of whole rows. Ties at the k-th distance go to the lower index,
+    so the pairs do not depend on the sort algorithm (numpy's default sort is not stable).
+    """
+    m = C.shape[0]
+    k = min(neighbours, m - 1)
+    rows = max(1, _CHUNK_ELEMENTS // max(m, 1))
+    found_i, found_j = [], []
+    for s in range(0, m, rows):  # a loop over blocks of centres, not centres
+        d = np.sqrt(_sqdist(C[s : s + rows], C))  # (b, m)
+        b = d.shape[0]
+        d[np.arange(b), np.arange(s, s + b)] = np.inf
+        kth = np.partition(d, k - 1, axis=1)[:, k - 1 : k]
+        less, tie = d < kth, d == kth
+        room = k - less.sum(axis=1, keepdims=True)
+        chosen = less | (tie & (np.cumsum(tie, axis=1) <= room))
+        r, c = np.nonzero(chosen)
+        r = r + s
+        keep = d[r - s, c] < 4.0 * np.maximum(sig[r], sig[c])
+        found_i.append(np.minimum(r, c)[keep])
+        found_j.append(np.maximum(r, c)[keep])
+    codes = np.unique(np.concatenate(found_i) * m + np.concatenate(found_j))
+    return codes // m, codes % m
+
+
 def _start_points(C: np.ndarray, W: np.ndarray, neighbours: int = 6) -> tuple[np.ndarray, np.ndarray]:
-    """Centres plus midpoints of close pairs (within 4 sigma), where sums of terms peak, and a step
-    scale for each (the narrowest sigma involved)."""
+    """Centres plus midpoints of close pairs (each centre's ``neighbours`` nearest within 4 sigma),
+    where sums of terms peak, and a step scale for each (the narrowest sigma involved)."""
     sig = 1.0 / np.sqrt(W.min(axis=1))  # each term's widest reach
     h = 1.0 / np.sqrt(W.max(axis=1))  # each term's narrowest reach: step scale
     if C.shape[0] < 2:
         return C, h
-    d = np.sqrt(_sqdist(C, C))
-    np.fill_diagonal(d, np.inf)
-    k = min(neighbours, C.shape[0] - 1)
-    nearest = np.argsort(d, axis=1)[:, :k]
-    i, j = np.repeat(np.arange(C.shape[0]), k), nearest.ravel()
-    i, j = np.minimum(i, j), np.maximum(i, j)
-    pairs = np.unique(np.stack([i, j], axis=1), axis=0)
-    i, j = pairs[:, 0], pairs[:, 1]
-    keep = d[i, j] < 4.0 * np.maximum(sig[i], sig[j])
-    i, j = i[keep], j[keep]
+    i, j = _nearest_pairs(C, sig, neighbours)
     return np.concatenate([C, 0.5 * (C[i] + C[j])]), np.concatenate([h, np.minimum(h[i], h[j])])
+
+
+#: Terms with ``0.5 * w * |x - c|^2`` above this are left out of a curvature evaluation at ``x``: their
+#: Hessian is below ``|a| w exp(-40) (80 + 1)``, about 3e-16 of the term's own curvature.
+_NEGLIGIBLE_EXPONENT = 40.0
+
+
+def _norms_at(C: np.ndarray, A: np.ndarray, W: np.ndarray, P: np.ndarray, joints: np.ndarray,
+              U: np.ndarray | None, shared: bool = False) -> np.ndarray:
+    """``(p, J)`` largest ``|second derivative|`` (all directions, or along ``U``) of the outputs
+    ``joints`` at ``P (p, d_in)``: blocked so that ``(block, J, m, d_in)`` stays ~32 MB, each block
+    over the terms that are not negligible there (``_NEGLIGIBLE_EXPONENT``). Points are taken in
+    order of their projection on the centres' main axis, so a block is a slab of the input space
+    and its terms are the ones within reach of that slab. ``shared``: every output has the same
+    width per term (``W`` columns equal: vector mode, fixed width), computed once for all."""
+    p, m = P.shape[0], C.shape[0]
+    out = np.zeros((p, joints.size))
+    if p == 0 or m == 0:
+        return out
+    if shared:  # each GEMM (rows, m) @ (m, J) small enough for one thread (_SHARED_BLOCK)
+        rows = max(1, _SHARED_BLOCK // (m * joints.size))
+    else:
+        rows = max(1, (4 * _CHUNK_ELEMENTS) // (joints.size * m * C.shape[1]))
+    order = np.arange(p)
+    if p > rows and m > 1:  # several blocks: make each a slab along the centres' main axis
+        axis = np.linalg.svd(C - C.mean(axis=0), full_matrices=False)[2][0]
+        order = np.argsort(P @ axis, kind="stable")
+    w_min = W[:, 0] if shared else W.min(axis=1)
+    for s in range(0, p, rows):  # a loop over blocks of points
+        idx = order[s : s + rows]
+        near = np.flatnonzero((0.5 * w_min * _sqdist(P[idx], C).min(axis=0)) <= _NEGLIGIBLE_EXPONENT)
+        if near.size == 0:
+            continue
+        c, a_j, w_j = C[near], A[near][:, joints].T, W[near][:, joints].T  # (J, m')
+        if U is None and shared:
+            out[idx] = _spectral_norms(_hessians_shared_width(c, a_j.T, w_j[0], P[idx]))
+        elif U is None:
+            out[idx] = _spectral_norms(_hessian_stack(c, a_j, w_j, P[idx][:, None, :]))
+        else:
+            out[idx] = _directional(c, a_j, w_j, P[idx][:, None, :], U)[0]
+    return out
+
+
+def local_curvature(learner: OffsetLearner, term: int = -1, neighbours: int = 1) -> float:
+    """The achieved curvature of ``o`` near one term (default: the newest), in all directions.
+
+    Measured, over all terms, at the term's centre and at the midpoints with its ``neighbours``
+    nearest other centres within 4 sigma (ties to the older term), where sums of close terms peak,
+    without a local search: exact for an isolated term, a lower bound of the peak near it
+    otherwise. Cost O(m) for m terms, so a report after every example keeps training linear per
+    example; ``curvature_report`` is the global, searched measurement.
+    """
+    C, A, W = _terms(learner)
+    m = C.shape[0]
+    if m == 0:
+        return 0.0
+    t = term % m
+    joints = np.flatnonzero(np.any(A != 0.0, axis=0))
+    if joints.size == 0:
+        return 0.0
+    P = C[t : t + 1]
+    if m > 1:
+        sig = 1.0 / np.sqrt(W.min(axis=1))
+        d = np.sqrt(_sqdist(C[t : t + 1], C))[0]
+        d[t] = np.inf
+        k = min(neighbours, m - 1)
+        nearest = np.argsort(d, kind="stable")[:k]
+        nearest = nearest[d[nearest] < 4.0 * np.maximum(sig[t], sig[nearest])]
+        P = np.concatenate([P, 0.5 * (C[t] + C[nearest])])
+    return float(_norms_at(C, A, W, P, joints, None, shared=not learner.policy.per_joint).max())
 
 
 def curvature_report(
@@ -907,6 +1034,10 @@ def curvature_report(
         return CurvatureReport(0.0, np.zeros(d_out), 0, zero, zero, bound, 0)
     if points is None:
         P, h = _start_points(C, W)
+        P, first, inverse = np.unique(P, axis=0, return_index=True, return_inverse=True)
+        h_min = np.full(P.shape[0], np.inf)
+        np.minimum.at(h_min, inverse.ravel(), h)  # repeated centres (examples at one frame) count once
+        h = h_min
     else:
         P = _as_points(learner, points)
         h = np.full(P.shape[0], float(np.median(1.0 / np.sqrt(W.max(axis=1)))))
@@ -915,11 +1046,7 @@ def curvature_report(
     if joints.size == 0:
         return CurvatureReport(0.0, per_joint, 0, P[0].copy(), np.eye(d_in)[0], bound, P.shape[0])
     # One candidate per (start, joint), start-major: (n, J) raveled.
-    a_j, w_j = A[:, joints].T, W[:, joints].T  # (J, m)
-    if U is None:
-        val = _spectral_norms(_hessian_stack(C, a_j, w_j, P[:, None, :])).ravel()
-    else:
-        val = _directional(C, a_j, w_j, P[:, None, :], U)[0].ravel()
+    val = _norms_at(C, A, W, P, joints, U, shared=not learner.policy.per_joint).ravel()
     pts = np.repeat(P, joints.size, axis=0)
     jj = np.tile(joints, P.shape[0])
     if search:

@@ -223,8 +223,10 @@ def dump_model(result: TrainingResult, config: RobotConfig, provenance: Provenan
                     **(summary or {})},
         "provenance": provenance.describe(),
     }
-    body = yaml.safe_dump(_plain(document), sort_keys=False, default_flow_style=None, width=1 << 30,
-                          allow_unicode=True)
+    # libyaml's emitter when present (the same text, 2x faster on a 10,000-example model)
+    dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+    body = yaml.dump(_plain(document), Dumper=dumper, sort_keys=False, default_flow_style=None, width=1 << 30,
+                     allow_unicode=True)
     return _HEADER + body
 
 

@@ -44,7 +44,8 @@ import numpy as np
 
 from .config import OPERATOR_ANGLES, KernelDefaults, RobotConfig
 from .errors import RetargetError
-from .learner import CurvatureReport, FixedCurvature, FixedWidth, OffsetLearner, UpdateReport, curvature_report
+from .learner import (CurvatureReport, FixedCurvature, FixedWidth, LearnerParameterError, OffsetLearner, UpdateReport,
+                      curvature_report, local_curvature)
 from .priors import ModelPrior, Prior, as_poses, predict_defined
 from .session import Session
 
@@ -424,15 +425,103 @@ def _step_matches(table: SnapshotHistory, c: np.ndarray, a: np.ndarray, w: np.nd
     return bool(np.all(np.abs(ta - a) <= 1e-14 * np.maximum(1.0, np.abs(a))))
 
 
+class SnapshotLearners(Sequence[OffsetLearner]):
+    """The snapshot learners of a ``SnapshotHistory``, each built when it is asked for.
+
+    A sequence (``len``, indexing, iteration) like the tuple it replaces; holding every snapshot as
+    its own learner costs O(K^2) memory for K examples (2.4 GB at 10,000), this costs the table.
+    The most recently built learner is kept, so ``learners[k].n_terms`` then ``learners[k].predict``
+    builds it once.
+    """
+
+    def __init__(self, history: SnapshotHistory, template: OffsetLearner) -> None:
+        self.history = history
+        self.template = template
+        self._last: tuple[int, OffsetLearner] | None = None
+
+    def __len__(self) -> int:
+        return len(self.history.steps)
+
+    def __getitem__(self, k: int) -> OffsetLearner:  # type: ignore[override]
+        if isinstance(k, slice):
+            return tuple(self[i] for i in range(*k.indices(len(self))))  # type: ignore[return-value]
+        n = len(self)
+        if not -n <= k < n:
+            raise IndexError(f"snapshot {k} of {n}")
+        k %= n
+        if self._last is None or self._last[0] != k:
+            t = self.template
+            self._last = (k, OffsetLearner.from_terms(
+                *self.history.terms(k), t.policy, learning_rate=t.learning_rate,
+                regularization=t.regularization, budget=t.budget))
+        return self._last[1]
+
+
 def snapshots_from_history(times_ns: np.ndarray, numbers: np.ndarray, history: SnapshotHistory,
                            template: OffsetLearner) -> Snapshots:
-    """Rebuild the snapshot learners from their compact form (``template``: policy and rates)."""
-    learners = tuple(
-        OffsetLearner.from_terms(*history.terms(k), template.policy, learning_rate=template.learning_rate,
-                                 regularization=template.regularization, budget=template.budget)
-        for k in range(len(history.steps))
-    )
-    return Snapshots(np.asarray(times_ns, dtype=np.int64), np.asarray(numbers, dtype=int), learners, history)
+    """The snapshots of a compact history (``template``: policy and rates), built lazily.
+
+    Checked here, once, as ``OffsetLearner.from_terms`` would check every snapshot: the table and
+    every explicit step's terms (shapes, finite, widths > 0), and that no scaled run overflows.
+    Raises LearnerParameterError (a RetargetError and ValueError) naming the step.
+    """
+    t = template
+    rebuild = lambda c, a, w: OffsetLearner.from_terms(  # noqa: E731
+        c, a, w, t.policy, learning_rate=t.learning_rate, regularization=t.regularization, budget=None)
+    if history.centres.shape[0]:
+        rebuild(history.centres, history.coefficients, history.widths)
+    peak = np.abs(history.coefficients).max(axis=1) if history.coefficients.size else np.zeros(0)
+    for k, step in enumerate(history.steps):
+        if step.terms is not None:
+            if step.terms[0].shape[0]:
+                rebuild(*step.terms)
+            continue
+        if step.stop > step.first and not np.isfinite(peak[step.first:step.stop].max() * step.scale):
+            raise LearnerParameterError(f"snapshot {k}: coefficients times scale {step.scale!r} are not finite")
+    return Snapshots(np.asarray(times_ns, dtype=np.int64), np.asarray(numbers, dtype=int),
+                     SnapshotLearners(history, template), history)
+
+
+def history_from_updates(centres: np.ndarray, inserted: np.ndarray, widths: np.ndarray, final: OffsetLearner,
+                         budget: int | None, factor: float) -> SnapshotHistory:
+    """The compact history of an online run straight from its updates, in O(total terms) memory.
+
+    ``centres``/``inserted``/``widths``: every update's term as appended (``inserted`` = ``eta * r``),
+    ``(T, ...)``; ``final``: the learner after them; ``factor = 1 - eta*lambda``. Snapshot ``k`` holds
+    terms ``max(0, k - B) .. k - 1``. Without decay (``factor == 1``) a term never changes once
+    appended, so the table is the inserted coefficients and every scale is 1 (bit-identical to the
+    learners). With decay the table holds each term as in the final offset (``a_t f^(T-1-t)``; the
+    final learner's own values for the terms it keeps) and snapshot ``k`` has scale ``f^(k-T)``;
+    every step is checked against the state the learner had (replayed with the learner's own
+    multiplications, O(m) per step, nothing stored) to 1e-10 relative, and stored as explicit
+    terms where that fails (underflow of long-decayed terms, an overflowing scale).
+    """
+    total = centres.shape[0]
+    keep = total if budget is None else min(total, budget)
+    firsts = [0 if budget is None else max(0, k - budget) for k in range(total + 1)]
+    if factor == 1.0:
+        steps = tuple(SnapshotStep(firsts[k], k, 1.0) for k in range(total + 1))
+        return SnapshotHistory(centres, inserted.copy(), widths, steps)
+    age = (total - 1 - np.arange(total)).astype(float)
+    with np.errstate(under="ignore", over="ignore"):
+        table = inserted * np.power(factor, age).reshape((-1,) + (1,) * (inserted.ndim - 1))
+    if keep:
+        table[total - keep:] = final.coefficients
+    steps, state = [], np.zeros((0,) + inserted.shape[1:])
+    for k in range(total + 1):  # a loop over examples: replay the decay to check each step
+        if k:
+            state = state[len(state) - (k - 1 - firsts[k]):] if budget is not None else state
+            state = np.concatenate([state * factor, inserted[k - 1: k]])
+        with np.errstate(under="ignore", over="ignore"):
+            scale = float(np.power(factor, float(k - total)))
+            run = table[firsts[k]:k] * scale
+        close = np.isfinite(scale) and bool(np.all(np.abs(run - state) <= 1e-10 * np.maximum(1.0, np.abs(state))))
+        exact_zero = np.array_equal(run == 0.0, state == 0.0)
+        if close and exact_zero:
+            steps.append(SnapshotStep(firsts[k], k, scale))
+        else:
+            steps.append(SnapshotStep(0, 0, 1.0, (centres[firsts[k]:k].copy(), state.copy(), widths[firsts[k]:k].copy())))
+    return SnapshotHistory(centres, table, widths, tuple(steps))
 
 
 def stepwise_predict(prior: Prior, snapshots: Snapshots, X: np.ndarray, times_ns: np.ndarray) -> np.ndarray:
@@ -448,9 +537,9 @@ def stepwise_predict(prior: Prior, snapshots: Snapshots, X: np.ndarray, times_ns
     index = snapshots.index_at(times_ns)
     order = np.argsort(index, kind="stable")
     bounds = np.searchsorted(index[order], np.arange(len(snapshots) + 1), side="left")
-    for k in range(len(snapshots)):
+    for k in np.flatnonzero(np.diff(bounds)):  # only the snapshots some frame uses
         rows = order[bounds[k]:bounds[k + 1]]
-        if rows.size and snapshots.learners[k].n_terms:
+        if snapshots.learners[k].n_terms:
             Q[rows] += predict_defined(X2[rows], Q.shape[1], snapshots.learners[k].predict)
     return Q
 
@@ -465,10 +554,11 @@ class ExampleRow:
     ``residual_before``/``after``: ``||q_i - f(x_i)||_2`` over the joints the example names (rad),
     with ``f`` just before / after this example (batch: the prior / the final function).
     ``width`` (1/rad^2) and ``sigma = 1/sqrt(width)`` (rad) of the example's kernel (per-joint mode:
-    of its largest joint correction); ``max_curvature``: the achieved maximum curvature of ``o`` after
-    this example (online; NaN in batch rows and for dropped examples), measured by the learner at
-    the centres and between close centres without its local search (fast; exact for isolated
-    terms; ``TrainingResult.max_curvature`` is the searched value for the final offset).
+    of its largest joint correction); ``max_curvature``: the achieved curvature of ``o`` near this example once
+    it is taken (online; NaN in batch rows and for dropped examples): ``learner.local_curvature``,
+    at its centre and the midpoints with its close neighbours, over all terms, without a local
+    search (O(m) per example, so training stays linear per example; exact for isolated terms;
+    ``TrainingResult.max_curvature`` is the global, searched value for the final offset).
     ``notes``: what the learner reported (width capped or floored, terms evicted by a budget).
     """
 
@@ -606,34 +696,38 @@ def _dropped_row(examples: ExampleSet, i: int) -> ExampleRow:
 def _train_online(examples: ExampleSet, prior: Prior, settings: TrainingSettings,
                   used: np.ndarray, search: bool) -> TrainingResult:
     learner = settings.new_learner(len(prior.joint_names))
-    learners = [learner.copy()]
     rows: dict[int, ExampleRow] = {}
     prior_x = prior.predict(examples.x) if len(examples) else np.zeros((0, len(prior.joint_names)))
     report_c: CurvatureReport | None = None
+    inserted = []  # each update's term as appended: the snapshots' history, O(1) per example
     for i in used:  # a loop over examples (a handful), not frames: each update depends on the last
         x, target = examples.x[i], examples.targets[i]
         wanted = target - prior_x[i]  # the offset the example asks for (NaN: joint not named)
-        before = learner.predict(x[None])[0]
+        before = learner.predict_one(x)
         report = learner.update(x, np.where(np.isfinite(wanted), wanted, before))
-        after = learner.predict(x[None])[0]
-        # Rows: measured at the centres and between close centres, without the local search
-        # (fast, exact for isolated terms); the final value below uses the full search.
-        report_c = curvature_report(learner, search=False)
+        after = learner.predict_one(x)
+        inserted.append((x, report.coefficient, report.width))
         width = _report_width(report)
         rows[int(i)] = ExampleRow(
             number=int(examples.numbers[i]), t_s=float(examples.t_s[i]), x=tuple(map(float, x)),
             dropped=False, residual_before=_residual(wanted, before), residual_after=_residual(wanted, after),
-            width=width, sigma=_sigma(width), max_curvature=report_c.value, notes=_report_notes(report),
+            width=width, sigma=_sigma(width), max_curvature=local_curvature(learner),
+            notes=_report_notes(report),
         )
-        learners.append(learner.copy())
     for i in np.flatnonzero(examples.dropped):
         rows[int(i)] = _dropped_row(examples, int(i))
-    if used.size and search:
-        report_c = curvature_report(learner)
-    snapshots = snapshots_from_history(examples.times_ns[used], examples.numbers[used],
-                                       compact_snapshots(learners), learner)
+    if used.size:
+        report_c = curvature_report(learner, search=search)
+    n_out = len(prior.joint_names)
+    wshape = (0, n_out) if settings.policy_object().per_joint else (0,)
+    history = history_from_updates(
+        np.array([c for c, _, _ in inserted]).reshape(-1, len(OPERATOR_ANGLES)),
+        np.array([a for _, a, _ in inserted]).reshape(-1, n_out),
+        np.array([w for _, _, w in inserted], dtype=float).reshape((-1,) + wshape[1:]),
+        learner, settings.budget, 1.0 - settings.learning_rate * settings.regularization)
+    snapshots = snapshots_from_history(examples.times_ns[used], examples.numbers[used], history, learner)
     return TrainingResult(
-        function=RetargetingFunction(prior, learners[-1]), examples=examples,
+        function=RetargetingFunction(prior, snapshots.learners[-1]), examples=examples,
         rows=_in_time_order(rows, examples), settings=settings, snapshots=snapshots,
         max_curvature=report_c.value if report_c is not None else 0.0, curvature=report_c,
     )

@@ -91,12 +91,39 @@ class ArmAngles:
 
 
 def arm_angles(session: Session, config: RobotConfig, limits: np.ndarray, previous: np.ndarray | None = None) -> ArmAngles:
-    """Arm angles of ``session`` for ``config`` (a ``RobotConfig``); ``limits`` ``(n, 2)``, first 4 used."""
+    """Arm angles of ``session`` for ``config`` (a ``RobotConfig``); ``limits`` ``(n, 2)`` the robot's
+    joint limits in ``config.arm_joints`` order, judged through the config's default prior
+    (``operator_limits``): the branch choice and the ``outside_limits`` count are the robot's."""
     return arm_angles_from_positions(
         session.positions, session.joint_names, arm=config.operator_arm,
         base_rotation=config.base_rotation, angle_offsets=config.angle_offsets,
-        limits=limits, previous=previous,
+        limits=operator_limits(config, limits), previous=previous,
     )
+
+
+def operator_limits(config: RobotConfig, limits: np.ndarray) -> np.ndarray:
+    """``(4, 2)`` windows on the operator's angles q1..q4 whose image through the config's default
+    prior lies within the robot's ``limits`` ``(n, 2)``.
+
+    A robot joint the prior drives from one operator angle alone, ``q_j = g x_i + b_j``, bounds
+    ``x_i`` to ``[(lo_j - b_j) / g, (hi_j - b_j) / g]`` (swapped for ``g < 0``: a Panda's J4, negative
+    only, maps the elbow with gain -1, and its positive elbow angles are inside, not outside).
+    An angle no such joint drives keeps robot joint i's limits (CONVENTIONS 3: gain +1).
+    """
+    limits = np.asarray(limits, dtype=float)
+    windows = limits[:4].copy()
+    spec = config.priors.get(config.default_prior) if hasattr(config, "priors") else None
+    if spec is None:
+        return windows
+    matrix, bias = np.asarray(spec.matrix, float), np.asarray(spec.bias, float)
+    for i in range(4):
+        for j in range(min(matrix.shape[0], limits.shape[0])):
+            row = matrix[j]
+            if row[i] != 0.0 and np.count_nonzero(row) == 1:
+                ends = (limits[j] - bias[j]) / row[i]
+                windows[i] = np.sort(ends)
+                break
+    return windows
 
 
 def arm_angles_from_positions(

@@ -213,3 +213,85 @@ def test_train_prints_the_audit_and_puts_it_in_its_json(tmp_path: Path) -> None:
     assert result.exit_code == 0, result.output
     assert "side-effect" in result.stderr and "retarget replay --drop 3" in result.stderr
     assert json.loads(result.stdout)["audit"]["flagged"] == [3]
+
+
+# ----------------------------------------------------------------------------- issue 19/21: named joints, ties
+
+
+def test_a_joint_the_example_names_is_never_its_side_effect() -> None:
+    """Issue 19: an examples file naming /j2 and /j4 asked to move both; the old audit said
+    'corrects /j2 by +2.62 rad but also moves /j4 by -0.52 rad ... is that intended?'. Residual by
+    hand: the example's offsets minus the untrained function's (zero) at its pose."""
+    from retarget_cli.audit import check_side_effect
+
+    residual = np.array([0.0, 2.62, 0.0, -0.52, 0.0, 0.0, 0.0])
+    named = np.isfinite(np.array([np.nan, 2.62, np.nan, -0.52, np.nan, np.nan, np.nan]))
+    assert check_side_effect(0, residual, JOINTS, AuditThresholds(), named) == []
+    # The same correction as a whole recorded pose (every joint named): /j4 is the paper's side effect,
+    # 2.62^2 / (2.62^2 + 0.52^2) = 0.962 of |r|^2 is in /j2 (> focus_share 0.75) and 0.52 > 0.15.
+    whole = check_side_effect(0, residual, JOINTS, AuditThresholds(), np.ones(N, dtype=bool))
+    assert [f.reason for f in whole] == [
+        "example 0: corrects /j2 by +2.62 rad but also moves /j4 by -0.52 rad (> 0.15): is that intended?"]
+    # End to end: the audit of a partial example (NaN = not named) flags no side effect.
+    offsets = np.full((1, N), np.nan)
+    offsets[0, [1, 3]] = [2.62 - 2.0, -0.52]  # J2's target stays inside its limits [-2, 2]
+    flags = _audit(SPREAD[:1], offsets)
+    assert "side-effect" not in _kinds(flags)
+
+
+def test_tied_side_effects_are_named_in_joint_order() -> None:
+    """Issue 21: numpy's default argsort is not stable for small arrays on AVX-512, so tied residuals
+    could list the side-effect joints in another order. |r| = (0, 0, 0, 2, 0.3, 0.3, 0.3): /j4 carries
+    4 / 4.27 = 0.94 of |r|^2, and the three tied 0.3 rad joints follow in joint order."""
+    from retarget_cli.audit import check_side_effect
+
+    residual = np.array([0.0, 0.0, 0.0, 2.0, 0.3, 0.3, 0.3])
+    flags = check_side_effect(3, residual, JOINTS, AuditThresholds(), np.ones(N, dtype=bool))
+    assert [f.reason for f in flags] == [
+        "example 3: corrects /j4 by +2.00 rad but also moves /j5 by +0.30, /j6 by +0.30, /j7 by +0.30 rad "
+        "(> 0.15): is that intended?"]
+    assert list(flags[0].numbers["side"]) == ["/j5", "/j6", "/j7"]
+
+
+def test_the_workspace_offset_kept_incrementally_equals_a_full_prediction() -> None:
+    """The audit keeps the offset over the workspace from update to update in O(W) (decay, evict,
+    append) instead of predicting every term at every step; after each update it must equal the
+    learner's own prediction (with decay and a budget, both of which the increment models)."""
+    from retarget_cli.audit import _evicted_terms, _updated_workspace
+    from retarget_cli.learner import OffsetLearner
+
+    rng = np.random.default_rng(3)
+    workspace = rng.uniform(-1, 1, (50, 4))
+    audit = AuditInput(JOINTS, np.arange(1), np.zeros((1, 4)), np.zeros((1, N)), np.zeros((1, N)), LIMITS,
+                       FixedCurvature(2.0), workspace_x=workspace)
+    for per_joint in (False, True):
+        learner = OffsetLearner(FixedCurvature(2.0, per_joint=per_joint), learning_rate=0.8, regularization=0.1,
+                                budget=3, n_inputs=4, n_outputs=N)
+        kept = np.zeros((50, N))
+        for _ in range(6):
+            evicting = _evicted_terms(learner)
+            report = learner.update(rng.uniform(-1, 1, 4), rng.normal(0, 0.5, N))
+            kept = _updated_workspace(audit, kept, learner, report.width, evicting)
+            np.testing.assert_allclose(kept, learner.predict(workspace), rtol=1e-12, atol=1e-14)
+
+
+def test_training_rows_give_the_audit_the_same_curvature_it_would_measure() -> None:
+    """`train` hands its rows' curvature to the audit (the same learner replayed): the flags must be
+    those the audit finds measuring by itself."""
+    from retarget_cli.audit import audit_training
+    from retarget_cli.retargeter import TrainingSettings, examples_from_arrays, train
+    from retarget_cli.priors import LinearPrior
+
+    herb = __import__("retarget_cli.config", fromlist=["load_robot_config"]).load_robot_config("herb")
+    prior = LinearPrior.from_config(herb, "natural")
+    # three corrections of J2 at one pose, each 0.5 rad beyond the last: their terms stack to 3c there
+    x = np.tile([[np.pi, 0.2, 0.1, 1.0]], (4, 1)) + np.array([[0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [0.7, 0, 0, 0]])
+    targets = prior.predict(x) + np.array([[0, 0.5, 0, 0, 0, 0, 0], [0, 1.0, 0, 0, 0, 0, 0],
+                                           [0, 1.5, 0, 0, 0, 0, 0], [0, 0.3, 0, 0, 0, 0, 0]])
+    examples = examples_from_arrays(x, targets, herb.arm_joints)
+    settings = TrainingSettings()
+    result = train(examples, prior, settings)
+    alone = audit_training(examples, prior, settings, LIMITS)
+    shared = audit_training(examples, prior, settings, LIMITS, trained=result)
+    assert [f.example for f in alone.flags if f.kind == "bound"] == [2]
+    assert [f.as_dict() for f in shared.flags] == [f.as_dict() for f in alone.flags]

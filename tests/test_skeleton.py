@@ -286,3 +286,24 @@ def test_the_left_right_check_judges_each_frame_by_its_own_distance_from_the_spi
     np.testing.assert_allclose(result.values, decompose(points).values, atol=1e-9)  # a shift moves no angle
     # the premise: alone, the near frames cannot be judged
     assert any("inconclusive" in note for note in decompose(near[10:]).notes)
+
+
+def test_joint_limits_are_judged_through_the_prior_not_on_raw_angles(tmp_path: Path) -> None:
+    """Issue 19: a Panda's J4 is negative only and its prior maps the elbow with gain -1. Judged on the
+    raw (positive) elbow angle against J4's limits every frame was 'outside'; through the prior only
+    the frames whose -elbow leaves [-3.0, -0.07] are: here the 15 frames with an elbow of 0.03 rad."""
+    config_path = tmp_path / "panda_like.yaml"
+    config_path.write_text("extends: herb\npriors:\n  natural:\n    joints:\n      /j4: {elbow: -1.0}\n")
+    config = load_robot_config(str(config_path))
+    limits = np.array([[0.5416, 5.7416], [-2.0, 2.0], [-2.8, 2.8], [-3.0, -0.07], [-4.76, 1.24], [-1.6, 1.6], [-3.0, 3.0]])
+    frames = 250
+    X = np.tile([np.pi, 0.8, 0.2, 1.2], (frames, 1))
+    X[100:115, 3] = 0.03  # elbow nearly straight: -0.03 rad on J4 is above its upper limit -0.07
+    positions = operator_skeleton(X, config.operator_arm, config.base_rotation)
+    session = Session(source="constructed", times_ns=np.arange(frames, dtype=np.int64) * 33_000_000,
+                      joint_names=SKELETON_JOINTS, positions=positions, examples=Examples.empty(), robot="herb")
+    result = arm_angles(session, config, limits)
+    assert int(result.outside_limits.sum()) == 15
+    assert result.outside_limits[100:115].all()
+    assert any(note.startswith("15 frames outside the limits of J1..J4") for note in result.notes)
+    np.testing.assert_allclose(result.values[:100], X[:100], atol=1e-9)  # the branch kept is the operator's own

@@ -106,7 +106,7 @@ def run(
     result = train(examples, the_prior, settings)
 
     # --- example audit ("mirror", issue 5, engineer "compare"): its report plugs in here. -------
-    audit = _example_audit(log, robot, angles, examples, the_prior, settings, json_out)
+    audit = _example_audit(log, robot, angles, examples, the_prior, settings, json_out, result)
 
     errors = intended_errors(log, robot, angles.values, result)
     # The preset (config file) name, which `--config` accepts back; robot.name is shared by presets.
@@ -173,14 +173,14 @@ def _prior(option: str | None, robot: Any, log: Any) -> Any:
 
 
 def _example_audit(log: Any, robot: Any, angles: Any, examples: Any, prior: Any, settings: Any,
-                   json_mode: bool) -> Any:
+                   json_mode: bool, trained: Any = None) -> Any:
     """The example audit (issue 5, ``retarget_cli.audit``): each used example checked as it would be taken."""
     from ..audit import audit_training
     from ..retargeter import intended_targets
     from ..robot import joint_limits
 
     return audit_training(examples, prior, settings, joint_limits(robot), angles.values,
-                          intended_targets(log, robot))
+                          intended_targets(log, robot), trained=trained)
 
 
 # ----------------------------------------------------------------------------- numbers

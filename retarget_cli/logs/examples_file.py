@@ -15,7 +15,9 @@ prints entries in it)::
 - ``joints``: a non-empty mapping; an example constrains only the joints it names (the others keep
   the function's value there). Unknown joints are refused with the valid names; NaN and inf are
   refused alike (a file can be fixed; a log's non-finite example positions are left out with a
-  warning instead, see ``reader``).
+  warning instead, see ``reader``), and so are targets beyond +-``numbers.MAX_ANGLE_RAD`` (10^4 rad).
+- ``t`` too large for int64 nanoseconds (``1.0e+10`` s) is past the session's end: skipped with the
+  same warning, never cast.
 - Numbers: the file's examples follow the log's (log examples keep their numbers), in file order:
   with 11 examples in the log, the file's first is example 11 (``--drop 11`` leaves it out).
 
@@ -26,7 +28,6 @@ can reuse it; ``merge_examples`` aligns the parsed examples to a decoded ``Sessi
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
@@ -36,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import RetargetError
+from ..numbers import INT64_MAX, MAX_ANGLE_RAD, finite_float, ms_to_ns, seconds_to_ns
 from ..session import Examples, Session, nearest_frames
 
 TOP_KEYS = ("examples",)
@@ -134,15 +136,18 @@ def merge_examples(session: Session, extra: FileExamples, tolerance_ms: float) -
     own = session.examples
     frames = np.asarray(session.times_ns, dtype=np.int64)
     t0 = int(frames[0])
-    wanted = t0 + np.round(extra.t_s * 1e9).astype(np.int64)
-    index, ok, distance = nearest_frames(wanted, frames, int(round(tolerance_ms * 1e6)))
+    # Times past the session's end by more than int64 ns can hold (t: 1e10 s) are skipped like any
+    # time past the end; they are never cast (numpy's cast of them gave the first frame).
+    offset_ns, fits = seconds_to_ns(extra.t_s, INT64_MAX - max(t0, 0))
+    index, ok, distance = nearest_frames(t0 + offset_ns, frames, ms_to_ns(tolerance_ms, "session.example_tolerance_ms"))
+    ok &= fits
     base = len(own) + len(own.skipped)
     if len(own):
         base = max(base, int(own.numbering().max()) + 1)
     skipped = tuple(
         f"{extra.path} example {k} (number {base + k}) at t={extra.t_s[k]:.3f} s skipped: no skeleton frame within "
         f"{tolerance_ms:g} ms" + (f" (nearest {int(distance[k]) / 1e6:.1f} ms away: a tracker dropout?)"
-                                  if extra.t_s[k] <= session.duration_s else
+                                  if extra.t_s[k] <= session.duration_s and fits[k] else
                                   f" (the session ends at {session.duration_s:.3f} s)")
         for k in np.flatnonzero(~ok)
     )
@@ -196,25 +201,18 @@ def _joints(value: Any, where: str, spelling: dict[str, str] | None, joints: Seq
         if name in row:
             raise RetargetError(f"{where}: joint {name!r} given twice")
         row[name] = _number(angle, f"{where}, joint {name}", "radians")
+        if abs(row[name]) > MAX_ANGLE_RAD:
+            raise RetargetError(f"{where}, joint {name}: {row[name]:g} rad is out of range; a joint target must be "
+                                f"within +-{MAX_ANGLE_RAD:g} rad (numbers.MAX_ANGLE_RAD)")
     return row
 
 
 def _number(value: Any, where: str, unit: str) -> float:
-    """A finite float; YAML's ``.nan``/``.inf`` (and 'nan', 'inf' text) are refused alike."""
-    if isinstance(value, bool):
-        raise RetargetError(f"{where}: expected a number ({unit}), got {value!r}")
-    if isinstance(value, (int, float)):
-        number = float(value)
-    elif isinstance(value, str):
-        try:  # YAML 1.1 reads 1e-3 (no dot) as text: accept numeric text
-            number = float(value)
-        except ValueError:
-            raise RetargetError(f"{where}: expected a number ({unit}), got {value!r}") from None
-    else:
+    """A finite float (``numbers.finite_float``); YAML's ``.nan``/``.inf`` (and 'nan', 'inf' text) are
+    refused alike, and so is an integer too large for a float (``t: 1e400`` written out)."""
+    if isinstance(value, (dict, list)) or value is None:
         raise RetargetError(f"{where}: expected a number ({unit}), got {_kind(value)}")
-    if not math.isfinite(number):
-        raise RetargetError(f"{where}: {number} is not a finite number ({unit}); NaN and inf are refused")
-    return number
+    return finite_float(value, where, unit=unit)
 
 
 def _kind(value: Any) -> str:

@@ -71,6 +71,7 @@ from mcap.records import Channel, Message, Metadata, Schema
 
 from ..config import RobotConfig, SessionDefaults
 from ..errors import RetargetError
+from ..numbers import MAX_ANGLE_RAD, MAX_POSITION_M, angles_out_of_range, positions_out_of_range
 from ..session import (EXAMPLES_TOPIC, INTENDED_TOPIC, SKELETON_JOINTS, Examples, LogDamage, Session, StreamInfo, nearest_frames,
                        rate_warnings)
 from . import decoders, formats, operator, protobuf, ros1, schemas
@@ -454,13 +455,13 @@ class _SkeletonStream:
         return array.astype(np.float64)
 
     def _check_finite(self, xyz: np.ndarray, mine: np.ndarray, codes: np.ndarray) -> None:
-        bad = mine & ~np.isfinite(xyz).all(axis=1)
+        bad = mine & positions_out_of_range(xyz)  # non-finite, or beyond numbers.MAX_POSITION_M
         if bad.any():
             k = int(np.flatnonzero(bad)[0])
             joint = SKELETON_JOINTS[int(codes[k]) % len(SKELETON_JOINTS)]
-            raise RetargetError(
-                f"{self.where} message {self._message_of(k)}: joint {joint} has a non-finite position {xyz[k].tolist()}"
-            )
+            what = "a non-finite position" if not np.isfinite(xyz[k]).all() else (
+                f"a position beyond {MAX_POSITION_M:g} m (numbers.MAX_POSITION_M)")
+            raise RetargetError(f"{self.where} message {self._message_of(k)}: joint {joint} has {what} {xyz[k].tolist()}")
 
     def _message_of(self, transform: int) -> int:
         return int(np.searchsorted(np.asarray(self.message_starts), transform, side="right") - 1)
@@ -806,11 +807,13 @@ class _Scan:
             return Examples.empty()
         times, names, targets, notes = stream.build()
         self.warnings += notes
-        bad = stream.given & ~np.isfinite(targets)  # NaN, inf or null where a position was given
+        # NaN, inf or null where a position was given, or beyond numbers.MAX_ANGLE_RAD
+        bad = stream.given & (~np.isfinite(targets) | angles_out_of_range(targets))
         for k, j in zip(*np.nonzero(bad)):
-            self.warnings.append(f"{stream.topic} example {int(k)}: joint {names[j]} has a non-finite position "
+            what = "a non-finite" if not np.isfinite(targets[k, j]) else f"an out-of-range (beyond {MAX_ANGLE_RAD:g} rad)"
+            self.warnings.append(f"{stream.topic} example {int(k)}: joint {names[j]} has {what} position "
                                  f"({float(targets[k, j])}); left out (the example does not constrain it)")
-        targets = np.where(np.isfinite(targets), targets, np.nan)
+        targets = np.where(bad, np.nan, targets)
         index, ok, distance = nearest_frames(times, frame_times, int(round(self.settings.example_tolerance_ms * 1e6)))
         skipped = tuple(
             f"{stream.topic} example {int(k)} at {(int(times[k]) - int(frame_times[0])) * 1e-9:.3f} s skipped: no skeleton "
