@@ -92,7 +92,9 @@ def child_replay(log: Path, model: Path, out: Path) -> dict[str, float]:
     import yourdfpy  # noqa: F401
 
     from retarget_cli import robot, viz
-    from retarget_cli.commands.replay import run
+    import typer
+
+    from retarget_cli.cli import app
 
     # The stage that does what the naive pipeline does (FK + logging), timed inside the real run.
     stage = {"seconds": 0.0, "cpu": 0.0}
@@ -110,7 +112,9 @@ def child_replay(log: Path, model: Path, out: Path) -> dict[str, float]:
     robot.Robot.link_translations_quaternions = timed(robot.Robot.link_translations_quaternions)
     viz.write_replay = timed(viz.write_replay)
     start, cpu = time.perf_counter(), _cpu()
-    run(session=log, out=out, model=model, config=None, stepwise=True, prior_only=False, drop=None, json_out=True)
+    # through the command line, so every option takes its default (the command gains options over time)
+    typer.main.get_command(app).main(args=["replay", str(log), "--model", str(model), "--stepwise", "--out", str(out),
+                                           "--json"], standalone_mode=False)
     return {"seconds": time.perf_counter() - start, "cpu": _cpu() - cpu, "bytes": out.stat().st_size,
             "stage_seconds": stage["seconds"], "stage_cpu": stage["cpu"]}
 

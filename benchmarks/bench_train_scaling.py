@@ -1,9 +1,10 @@
 """Benchmark how `retarget train` scales with the number of examples (issue 20: "costs that scale").
 
-The bundled two-minute HERB session (unnatural prior) gets an examples file of N corrections
-(``--examples``), each at a random time, naming /j1../j4 with the session's intended pose there plus
+The bundled two-minute HERB session (unnatural prior, 11 examples of its own) gets an examples file
+of N - 11 corrections (``--examples``), so the session trains on N, each at a random frame, naming /j1../j4 with the session's intended pose there plus
 0.02 rad of noise (a consistent operator: the residuals shrink as the function learns). For
-N = 50, 500 and 10,000 (the examples file's documented limit, ``session.MAX_EXAMPLES``), the whole
+N = 50, 500 and 10,000 (the cap per session, ``retarget_cli.retargeter.MAX_EXAMPLES``, the examples
+file's documented limit), the whole
 command (read, train, example audit, final curvature search, model file) runs in a fresh child
 process; wall time and peak resident memory are printed, with ratios against the 50-example run
 measured in the same run.
@@ -42,6 +43,7 @@ def write_examples(path: Path, count: int, seed: int = 0) -> None:
     config = load_robot_config("herb_unnatural")
     session = read_session(SESSION, config)
     intended = intended_targets(session, config)
+    count -= len(session.examples)  # the session's own examples count towards N (MAX_EXAMPLES per session)
     rng = np.random.default_rng(seed)
     t_s = (session.times_ns - session.times_ns[0]) * 1e-9
     frames = np.sort(rng.choice(np.flatnonzero(np.isfinite(intended[:, :4]).all(axis=1)), count))
@@ -53,20 +55,25 @@ def write_examples(path: Path, count: int, seed: int = 0) -> None:
     path.write_text("\n".join(lines) + "\n")
 
 
-def run_train(examples: Path, out: Path) -> tuple[float, float]:
-    """Wall seconds and peak RSS (MB) of one `retarget train` in a child process."""
+def run_train(examples: Path, out: Path) -> tuple[float, float, float]:
+    """Wall seconds, CPU seconds (user + sys) and peak RSS (MB) of one `retarget train` in a child process."""
     code = ("import resource, sys; from retarget_cli.cli import main; sys.argv = ['retarget'] + sys.argv[1:];\n"
             "try:\n    main()\nexcept SystemExit as e:\n    code = e.code\nelse:\n    code = 0\n"
             "print('PEAK', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr); sys.exit(code)")
     env = {**os.environ, "PYTHONPATH": str(ROOT), "COLUMNS": "200"}
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), _children_cpu()
     proc = subprocess.run([sys.executable, "-c", code, "train", str(SESSION), "--examples", str(examples),
                            "--out", str(out), "--json"], capture_output=True, text=True, env=env)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, _children_cpu() - cpu0
     if proc.returncode != 0:
         raise SystemExit(f"train failed ({proc.returncode}): {proc.stderr[-2000:]}")
     peak_kb = next(int(line.split()[1]) for line in proc.stderr.splitlines() if line.startswith("PEAK"))
-    return wall, peak_kb / 1024.0
+    return wall, cpu, peak_kb / 1024.0
+
+
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
 
 
 def main() -> None:
@@ -80,17 +87,20 @@ def main() -> None:
             examples = Path(tmp) / f"examples_{n}.yaml"
             write_examples(examples, n)
             results[n] = run_train(examples, Path(tmp) / f"model_{n}.yaml")
-    base_t, base_m = results[counts[0]]
-    print(f"{'examples':>9} {'time (s)':>9} {'x base':>7} {'peak (MB)':>10} {'x base':>7}  goal")
+    base_t, base_c, base_m = results[counts[0]]
+    print("wall and CPU (user + sys) seconds of the whole command; on a shared machine wall time mostly")
+    print("measures the neighbours' load, CPU time the work (the goals are judged on both, CPU first)")
+    print(f"{'examples':>9} {'wall (s)':>9} {'x base':>7} {'cpu (s)':>8} {'x base':>7} {'peak (MB)':>10} {'x base':>7}  goal")
     for n in counts:
-        t, m = results[n]
+        t, c, m = results[n]
         goal = GOALS.get(n)
         verdict = ""
         if goal:
-            ok = t < goal[0] and (goal[1] is None or m < goal[1])
-            verdict = f"< {goal[0]:g} s" + (f", < {goal[1]:g} MB" if goal[1] else "") + (": met" if ok else ": MISSED")
-        print(f"{n:>9} {t:>9.2f} {t / base_t:>7.2f} {m:>10.0f} {m / base_m:>7.2f}  {verdict}")
-
+            memory_ok = goal[1] is None or m < goal[1]
+            verdict = (f"< {goal[0]:g} s" + (f", < {goal[1]:g} MB" if goal[1] else "")
+                       + f": cpu {'met' if c < goal[0] and memory_ok else 'MISSED'}, wall {'met' if t < goal[0] and memory_ok else 'MISSED'}")
+        print(f"{n:>9} {t:>9.2f} {t / base_t:>7.2f} {c:>8.2f} {c / base_c:>7.2f} {m:>10.0f} {m / base_m:>7.2f}  {verdict}")
+    print(f"load average at the end: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
 
 if __name__ == "__main__":
     main()

@@ -907,17 +907,22 @@ def _nearest_pairs(C: np.ndarray, sig: np.ndarray, neighbours: int) -> tuple[np.
         d = np.sqrt(_sqdist(C[s : s + rows], C))  # (b, m)
         b = d.shape[0]
         d[np.arange(b), np.arange(s, s + b)] = np.inf
-        kth = np.partition(d, k - 1, axis=1)[:, k - 1 : k]
-        less, tie = d < kth, d == kth
-        room = k - less.sum(axis=1, keepdims=True)
-        chosen = less | (tie & (np.cumsum(tie, axis=1) <= room))
-        r, c = np.nonzero(chosen)
+        r, c = np.nonzero(_k_smallest(d, k))
         r = r + s
         keep = d[r - s, c] < 4.0 * np.maximum(sig[r], sig[c])
         found_i.append(np.minimum(r, c)[keep])
         found_j.append(np.maximum(r, c)[keep])
     codes = np.unique(np.concatenate(found_i) * m + np.concatenate(found_j))
     return codes // m, codes % m
+
+
+def _k_smallest(d: np.ndarray, k: int) -> np.ndarray:
+    """``(b, m)`` bool: each row's ``k`` smallest entries, ties at the k-th value going to the lower
+    column (what a stable sort's first ``k`` are), in O(m) per row (no full sort)."""
+    kth = np.partition(d, k - 1, axis=1)[:, k - 1 : k]
+    less, tie = d < kth, d == kth
+    room = k - less.sum(axis=1, keepdims=True)
+    return less | (tie & (np.cumsum(tie, axis=1) <= room))
 
 
 def _start_points(C: np.ndarray, W: np.ndarray, neighbours: int = 6) -> tuple[np.ndarray, np.ndarray]:

@@ -52,6 +52,12 @@ from .session import Session
 MODES = ("online", "batch")
 POLICIES = ("fixed-width", "fixed-curvature")
 
+#: The most examples one session may hold (its own and an examples file's together): the examples
+#: file's documented limit (``safe_yaml.CONFIG_LIMITS.max_items``). Training is linear per example
+#: (``benchmarks/bench_train_scaling.py``: 10,000 examples within a minute and 2 GB); above this a
+#: session is refused with one line rather than run for an unbounded time.
+MAX_EXAMPLES = 10_000
+
 
 # ----------------------------------------------------------------------------- examples
 
@@ -128,6 +134,9 @@ def session_examples(
     uses it, unless that example is dropped (then it is ignored with it).
     """
     ex = session.examples
+    if len(ex) > MAX_EXAMPLES:
+        raise RetargetError(f"{session.source}: {len(ex):,} examples; at most {MAX_EXAMPLES:,} per session are "
+                            "trained (retargeter.MAX_EXAMPLES): split the session or its examples file")
     angles = np.asarray(angles, dtype=float)
     if angles.shape != (session.frame_count, len(OPERATOR_ANGLES)):
         raise ValueError(f"angles must have shape ({session.frame_count}, 4), got {angles.shape}")

@@ -619,3 +619,90 @@ def test_offset_learner_parameter_errors_name_the_class_and_the_parameter(kwargs
     with pytest.raises(LearnerParameterError) as info:
         OffsetLearner(FixedWidth(4.0), **kwargs)
     assert message in str(info.value)
+
+
+# ------------------------------------------------------------------------ costs that scale (issue 20)
+
+
+def _spectral_by_hand(learner: OffsetLearner, points: np.ndarray) -> np.ndarray:
+    """``(p, d_out)`` largest |eigenvalue| of each output's Hessian, from ``hessians`` (einsum)."""
+    return np.abs(np.linalg.eigvalsh(hessians(learner, points))).max(axis=-1)
+
+
+@pytest.mark.parametrize("per_joint", [False, True])
+def test_local_curvature_is_the_hessian_at_the_newest_centre_and_its_nearest_midpoint(per_joint: bool) -> None:
+    from retarget_cli.learner import local_curvature
+
+    rng = _rng(4)
+    learner = OffsetLearner(FixedCurvature(C, per_joint=per_joint), n_inputs=4, n_outputs=3)
+    for _ in range(12):
+        learner.update(rng.uniform(-0.6, 0.6, 4), rng.normal(0, 0.4, 3))
+    centres, widths = learner.centres, learner.widths
+    sigma = 1.0 / np.sqrt(widths if widths.ndim == 1 else widths.min(axis=1))
+    d = np.linalg.norm(centres - centres[-1], axis=1)
+    d[-1] = np.inf
+    j = int(np.argmin(d))  # the nearest earlier centre (within 4 sigma here: the points are close)
+    assert d[j] < 4 * max(sigma[-1], sigma[j])
+    points = np.stack([centres[-1], 0.5 * (centres[-1] + centres[j])])
+    assert local_curvature(learner) == pytest.approx(float(_spectral_by_hand(learner, points).max()), rel=1e-12)
+
+
+@pytest.mark.parametrize("per_joint", [False, True])
+def test_blocked_curvature_report_equals_hessians_at_every_start(per_joint: bool) -> None:
+    """The report evaluates its starts in blocks over the terms within reach (shared-width GEMMs in
+    vector mode); the value without the search must be the largest spectral norm, over the same
+    starts, of the Hessians ``hessians`` computes term by term."""
+    from retarget_cli.learner import _start_points, _terms
+
+    rng = _rng(5)
+    learner = OffsetLearner.from_terms(rng.uniform(-1, 1, (40, 4)), rng.normal(0, 0.5, (40, 7)),
+                                       rng.uniform(1.0, 8.0, (40, 7) if per_joint else 40),
+                                       FixedCurvature(C, per_joint=per_joint))
+    starts, _ = _start_points(*_terms(learner)[::2])
+    report = curvature_report(learner, search=False)
+    by_hand = _spectral_by_hand(learner, starts)
+    assert report.value == pytest.approx(float(by_hand.max()), rel=1e-12)
+    np.testing.assert_allclose(report.per_joint, by_hand.max(axis=0), rtol=1e-12)
+
+
+def test_nearest_pairs_match_a_brute_force_search_and_break_ties_by_index() -> None:
+    from retarget_cli.learner import _nearest_pairs
+
+    rng = _rng(6)
+    C4 = rng.uniform(-1, 1, (300, 4))
+    sig = rng.uniform(0.1, 0.4, 300)
+    found = set(zip(*map(list, _nearest_pairs(C4, sig, 6))))
+    expected = set()
+    for i in range(300):  # by hand: every centre's 6 nearest, kept within 4 sigma of the wider term
+        d = [(float(np.linalg.norm(C4[i] - C4[j])), j) for j in range(300) if j != i]
+        for dist, j in sorted(d)[:6]:
+            if dist < 4.0 * max(sig[i], sig[j]):
+                expected.add((min(i, j), max(i, j)))
+    assert found == expected
+    # Ties at the k-th distance go to the lower index, whatever the sort: numpy's default argsort is
+    # not stable on this machine's AVX-512 path (its first 5 of seven equal distances are 1, 2, 3, 4, 6).
+    from retarget_cli.learner import _k_smallest
+
+    row = np.array([[np.inf, 1, 1, 1, 1, 1, 1, 1], [0.5, 2, 1, 1, 3, 1, 1, 1]])
+    assert np.flatnonzero(_k_smallest(row, 5)[0]).tolist() == [1, 2, 3, 4, 5]
+    assert np.flatnonzero(_k_smallest(row, 3)[1]).tolist() == [0, 2, 3]
+
+
+def test_the_curvature_report_stays_within_a_memory_budget() -> None:
+    """Issue 20: compare-kernels' matched-rival search on 10,000 examples exhausted 23.5 GB: the
+    report held every (start, joint, term) difference at once. Blocked, 2,500 terms stay below 100 MB
+    (the unblocked pairwise distances alone were 200 MB)."""
+    import tracemalloc
+
+    rng = _rng(7)
+    m = 2500
+    learner = OffsetLearner.from_terms(rng.uniform(-20, 20, (m, 4)), rng.normal(0, 0.5, (m, 7)),
+                                       np.full(m, 4.0), FixedCurvature(C))
+    tracemalloc.start()
+    try:
+        report = curvature_report(learner, search=False)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 100e6
+    assert report.value >= float(np.abs(learner.coefficients).max()) * 4.0 * (1 - 1e-9)  # a lone term's own a*w

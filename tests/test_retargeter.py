@@ -196,3 +196,77 @@ def test_intended_targets_map_names_and_pose_error_skips_undefined_frames() -> N
     assert pose_error(shifted, intended) == pytest.approx(0.5)
     # An intended stream none of whose names the robot has measures nothing: NaN, never a 0 error.
     assert np.isnan(pose_error(Q, np.full_like(Q, np.nan)))
+
+
+# ------------------------------------------------------------------------ costs that scale (issue 20)
+
+
+def _replayed_learners(examples, prior, training: TrainingSettings) -> list[OffsetLearner]:
+    """The online learner after each example, replayed here by hand with ``OffsetLearner.update``."""
+    learner = training.new_learner(7)
+    out = [learner.copy()]
+    for x, q in zip(examples.x, examples.targets):
+        wanted = q - prior.predict(x)
+        learner.update(x, np.where(np.isfinite(wanted), wanted, learner.predict_one(x)))
+        out.append(learner.copy())
+    return out
+
+
+@pytest.mark.parametrize("overrides", [{}, {"regularization": 0.2, "learning_rate": 0.7, "budget": 3},
+                                       {"per_joint": True, "regularization": 0.05, "budget": 5}])
+def test_snapshots_built_from_the_updates_are_the_learner_after_each_example(overrides) -> None:
+    """Training keeps one table of terms (O(n) memory) instead of a learner per example (O(n^2)):
+    each snapshot built from it must be the learner replayed by hand, bit for bit without decay."""
+    examples = constructed(count=9)
+    result = quick_train(examples, UP, settings(**overrides))
+    by_hand = _replayed_learners(examples, UP, settings(**overrides))
+    assert len(result.snapshots) == len(by_hand) == 10
+    for k, learner in enumerate(by_hand):
+        snap = result.snapshots.learners[k]
+        np.testing.assert_array_equal(snap.centres, learner.centres)
+        np.testing.assert_array_equal(snap.widths, learner.widths)
+        if not overrides:
+            np.testing.assert_array_equal(snap.coefficients, learner.coefficients)
+        else:
+            np.testing.assert_allclose(snap.coefficients, learner.coefficients, rtol=1e-12, atol=1e-300)
+    assert all(step.terms is None for step in result.snapshots.history.steps)  # every one a run of the table
+
+
+def test_training_holds_memory_linear_in_the_examples() -> None:
+    """A learner per example held sum_k k terms: 200 examples kept 20,100 terms (2.4 MB); the table
+    holds 200 (tens of kB) however many snapshots are asked for."""
+    import gc
+    import tracemalloc
+
+    rng = np.random.default_rng(8)
+    x = np.column_stack([np.pi + rng.uniform(-1, 1, 200), rng.uniform(-1, 1, 200), rng.uniform(-1, 1, 200),
+                         rng.uniform(0.2, 2.0, 200)])
+    examples = examples_from_arrays(x, NP.predict(x) + rng.normal(0, 0.05, (200, 7)), CONFIG.arm_joints)
+    quick_train(constructed(), NP, settings())  # warm up: first calls import and cache, which is not the data held
+    gc.collect()
+    tracemalloc.start()
+    try:
+        before = tracemalloc.get_traced_memory()[0]
+        result = quick_train(examples, NP, settings())
+        gc.collect()
+        held = tracemalloc.get_traced_memory()[0] - before
+    finally:
+        tracemalloc.stop()
+    assert len(result.snapshots) == 201
+    assert held < 0.8e6
+
+
+def test_a_session_with_more_examples_than_the_cap_is_refused_in_one_line() -> None:
+    from retarget_cli.retargeter import MAX_EXAMPLES
+
+    frames = 40
+    X = np.tile([np.pi, 0.5, 0.1, 1.0], (frames, 1))
+    positions = __import__("retarget_cli.skeleton", fromlist=["operator_skeleton"]).operator_skeleton(
+        X, CONFIG.operator_arm, CONFIG.base_rotation)
+    times = np.arange(frames, dtype=np.int64) * 33_000_000
+    count = MAX_EXAMPLES + 1
+    examples = Examples(np.full(count, times[5]), np.full(count, 5), ("/j2",), np.full((count, 1), 0.4))
+    session = Session(source="big.mcap", times_ns=times, joint_names=SKELETON_JOINTS, positions=positions,
+                      examples=examples, robot="herb")
+    with pytest.raises(RetargetError, match=r"^big\.mcap: 10,001 examples; at most 10,000 per session are trained"):
+        session_examples(session, CONFIG, X)
