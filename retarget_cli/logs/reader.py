@@ -517,6 +517,9 @@ class _JointStream:
         """Times ``(M,)``, joint names (first-seen order), values ``(M, K)`` (NaN: not given), notes."""
         notes: list[str] = []
         rows = self._rows()
+        uniform = self._uniform(rows)
+        if uniform is not None:
+            return np.asarray(self.times, dtype=np.int64), uniform[0], uniform[1], notes
         order: dict[str, int] = {}
         for names, _ in rows:
             for name in names:
@@ -538,6 +541,23 @@ class _JointStream:
             values[m, columns[key]] = numbers
             self.given[m, columns[key]] = True
         return np.asarray(self.times, dtype=np.int64), tuple(order), values, notes
+
+    def _uniform(self, rows: list[tuple[list, object]]) -> tuple[tuple[str, ...], np.ndarray] | None:
+        """The common case in one array: every message names the same distinct joints and gives a
+        float for each (an intended stream of a one-hour session is 108,000 such messages; the general
+        loop below took 2.9 s of a replay). None when any message differs: the loop handles it."""
+        if not rows:
+            return None
+        names = rows[0][0]
+        if len(set(names)) != len(names) or not names:
+            return None
+        float_type = {float}
+        for row_names, positions in rows:  # C-level comparisons per message, no per-value Python code
+            if row_names != names or len(positions) != len(names) or set(map(type, positions)) != float_type:
+                return None
+        values = np.array([positions for _, positions in rows], dtype=np.float64)
+        self.given = np.ones(values.shape, dtype=bool)
+        return tuple(names), values
 
     def refuse_infinite(self, values: np.ndarray) -> None:
         """One-line error naming the first message with an infinite position (the intended stream)."""
