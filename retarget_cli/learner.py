@@ -39,6 +39,9 @@ Invariants and conventions
   midpoint ``2 exp(-d^2 / (8 sigma^2)) c`` (1.77c at d=sigma, 1.21c at 2 sigma), near each centre
   about ``(1 + exp(-d^2 / (2 sigma^2))) c`` (1.01c at 3 sigma).
   Opposite signs: 1.45c at d=sqrt(3) sigma in any dimension. Hence the default: all directions.
+  ``local_curvature`` measures near one term in O(m) (training's per-example rows);
+  ``curvature_report`` is global and blocked: memory O(m) per block of start points, time O(m^2),
+  terms beyond ``exp(-40)`` of a block left out (their share is below 3e-16 of their own curvature).
 """
 
 from __future__ import annotations

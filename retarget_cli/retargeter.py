@@ -628,7 +628,8 @@ def train(examples: ExampleSet, prior: Prior, settings: TrainingSettings,
     ``max_curvature`` of the result is the learner's measurement with its local search from the
     centres and between close centres (``curvature_search=True``, about a second for 20 examples)
     or without it (False: at those points only, milliseconds; exact for isolated terms, a lower
-    bound where close centres' sums peak elsewhere). Per-example rows always use the quick one.
+    bound where close centres' sums peak elsewhere). Per-example rows use ``learner.local_curvature``
+    (near the example, O(m) per example).
 
     To continue from a trained model, pass it as the prior (``Model.as_prior()``): the new offset
     is learned on top of the old function. Raises RetargetError naming the example when a used

@@ -117,3 +117,20 @@ def test_the_page_width_follows_columns_set_after_import(monkeypatch, capsys):
         console.stdout.print("x" * 300)
         assert [len(line) for line in capsys.readouterr().out.splitlines()] == [expected] * (300 // expected) + [
             300 % expected]
+
+
+def test_a_long_table_prints_exactly_what_rich_prints(capsys, monkeypatch) -> None:
+    """Tables past ``_FAST_ROWS`` rows write their body lines directly (10,000 training rows took rich
+    half a minute): the text must be rich's own, byte for byte, including rows rich would treat
+    specially (markup-like brackets), which fall back to rich."""
+    monkeypatch.setenv("COLUMNS", "120")
+    rows = [(i, i * 0.25, 1.0 / (i + 1), "width capped at max_width" if i % 7 == 0 else "") for i in range(250)]
+    odd = rows + [(250, 1.0, 2.0, "limits [0.5, 1.0]")]
+    for table in (rows, odd):
+        print_table("Training", ("#", "t (s)", "|r| before (rad)", "notes"), table)
+        fast = capsys.readouterr().out
+        monkeypatch.setattr(console, "_FAST_ROWS", 10**9)
+        print_table("Training", ("#", "t (s)", "|r| before (rad)", "notes"), table)
+        slow = capsys.readouterr().out
+        monkeypatch.setattr(console, "_FAST_ROWS", 200)
+        assert fast == slow and fast.count("\n") > 250
