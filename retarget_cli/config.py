@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 from .errors import RetargetError, clipped, short_repr
 from .fileio import sha256_of_file
+from .numbers import ms_to_ns
 from .safe_yaml import CONFIG_LIMITS, load_yaml
 
 SCHEMA_VERSION = 1
@@ -623,6 +624,8 @@ def _validate_session(session: Any, where: str, folder: Path = Path(".")) -> Ses
     values["min_confidence"] = _positive(values["min_confidence"], where, "session.min_confidence", allow_zero=True)
     values["frame_window_ms"] = _positive(values["frame_window_ms"], where, "session.frame_window_ms", allow_zero=True)
     values["joint_map"] = _joint_map(values["joint_map"], where, folder)
+    for key in ("example_tolerance_ms", "frame_window_ms"):  # they become int64 ns: numbers.MAX_DURATION_MS
+        ms_to_ns(values[key], f"{where}: 'session.{key}'")
     return SessionDefaults(**values)
 
 

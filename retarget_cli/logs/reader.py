@@ -76,6 +76,7 @@ from mcap.records import Channel, Message, Metadata, Schema
 
 from ..config import RobotConfig, SessionDefaults
 from ..errors import RetargetError, clipped, listed, short_repr
+from ..numbers import MAX_ANGLE_RAD, MAX_POSITION_M, angles_out_of_range, positions_out_of_range
 from ..session import (EXAMPLES_TOPIC, INTENDED_TOPIC, SKELETON_JOINTS, Examples, LogDamage, Session, StreamInfo, nearest_frames,
                        rate_warnings)
 from . import decoders, formats, operator, protobuf, ros1, schemas
@@ -562,13 +563,13 @@ class _SkeletonStream:
         return array.astype(np.float64)
 
     def _check_finite(self, xyz: np.ndarray, mine: np.ndarray, codes: np.ndarray) -> None:
-        bad = mine & ~np.isfinite(xyz).all(axis=1)
+        bad = mine & positions_out_of_range(xyz)  # non-finite, or beyond numbers.MAX_POSITION_M
         if bad.any():
             k = int(np.flatnonzero(bad)[0])
             joint = SKELETON_JOINTS[int(codes[k]) % len(SKELETON_JOINTS)]
-            raise RetargetError(
-                f"{self.where} message {self._message_of(k)}: joint {joint} has a non-finite position {xyz[k].tolist()}"
-            )
+            what = "a non-finite position" if not np.isfinite(xyz[k]).all() else (
+                f"a position beyond {MAX_POSITION_M:g} m (numbers.MAX_POSITION_M)")
+            raise RetargetError(f"{self.where} message {self._message_of(k)}: joint {joint} has {what} {xyz[k].tolist()}")
 
     def _message_of(self, transform: int) -> int:
         return int(np.searchsorted(np.asarray(self.message_starts), transform, side="right") - 1)
@@ -628,6 +629,9 @@ class _JointStream:
         """Times ``(M,)``, joint names (first-seen order), values ``(M, K)`` (NaN: not given), notes."""
         notes: list[str] = []
         rows = self._rows()
+        uniform = self._uniform(rows)
+        if uniform is not None:
+            return np.asarray(self.times, dtype=np.int64), uniform[0], uniform[1], notes
         order: dict[str, int] = {}
         for names, _ in rows:
             for name in names:
@@ -649,6 +653,23 @@ class _JointStream:
             values[m, columns[key]] = numbers
             self.given[m, columns[key]] = True
         return np.asarray(self.times, dtype=np.int64), tuple(order), values, notes
+
+    def _uniform(self, rows: list[tuple[list, object]]) -> tuple[tuple[str, ...], np.ndarray] | None:
+        """The common case in one array: every message names the same distinct joints and gives a
+        float for each (an intended stream of a one-hour session is 108,000 such messages; the general
+        loop below took 2.9 s of a replay). None when any message differs: the loop handles it."""
+        if not rows:
+            return None
+        names = rows[0][0]
+        if len(set(names)) != len(names) or not names:
+            return None
+        float_type = {float}
+        for row_names, positions in rows:  # C-level comparisons per message, no per-value Python code
+            if row_names != names or len(positions) != len(names) or set(map(type, positions)) != float_type:
+                return None
+        values = np.array([positions for _, positions in rows], dtype=np.float64)
+        self.given = np.ones(values.shape, dtype=bool)
+        return tuple(names), values
 
     def refuse_infinite(self, values: np.ndarray) -> None:
         """One-line error naming the first message with an infinite position (the intended stream)."""
@@ -945,11 +966,13 @@ class _Scan:
             return Examples.empty()
         times, names, targets, notes = stream.build()
         self.warnings += notes
-        bad = stream.given & ~np.isfinite(targets)  # NaN, inf or null where a position was given
+        # NaN, inf or null where a position was given, or beyond numbers.MAX_ANGLE_RAD
+        bad = stream.given & (~np.isfinite(targets) | angles_out_of_range(targets))
         for k, j in zip(*np.nonzero(bad)):
-            self.warnings.append(f"{stream.topic} example {int(k)}: joint {_q(names[j], False)} has a non-finite position "
+            what = "a non-finite" if not np.isfinite(targets[k, j]) else f"an out-of-range (beyond {MAX_ANGLE_RAD:g} rad)"
+            self.warnings.append(f"{stream.topic} example {int(k)}: joint {_q(names[j], False)} has {what} position "
                                  f"({float(targets[k, j])}); left out (the example does not constrain it)")
-        targets = np.where(np.isfinite(targets), targets, np.nan)
+        targets = np.where(bad, np.nan, targets)
         index, ok, distance = nearest_frames(times, frame_times, int(round(self.settings.example_tolerance_ms * 1e6)))
         skipped = tuple(
             f"{stream.topic} example {int(k)} at {(int(times[k]) - int(frame_times[0])) * 1e-9:.3f} s skipped: no skeleton "
