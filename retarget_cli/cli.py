@@ -155,9 +155,9 @@ def main(argv: list[str] | None = None) -> None:
 def _forget_command_xacro_args() -> None:
     """``--xacro-arg`` values live in ``config`` for the command that gave them (its option callback sets
     them); an in-process caller (tests, a notebook) must not see them in the next command or config."""
-    from .config import use_command_xacro_args
-
-    use_command_xacro_args(None)
+    config = sys.modules.get(f"{__package__}.config")  # not loaded (--help): nothing to forget, and no numpy import
+    if config is not None:
+        config.use_command_xacro_args(None)
 
 
 def _run(argv: list[str] | None) -> int:

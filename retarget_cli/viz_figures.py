@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import io
 import math
+import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -238,7 +239,8 @@ def front_figure(result: Any, y: str, x: str) -> Figure:
             ax.set_xscale("log")
         ax.set_xlabel(f"{METRIC_WORDS[x]} ({METRIC_UNITS[x]})")
         ax.set_ylabel(f"{METRIC_WORDS[y]} ({METRIC_UNITS[y]})")
-        ax.set_title(f"Pareto fronts: {METRIC_WORDS[y]} against {METRIC_WORDS[x]}")
+        # a column is ~45 title characters wide: longer measure names ("filtered peak offset acceleration") wrap
+        ax.set_title("\n".join(textwrap.wrap(f"Pareto fronts: {METRIC_WORDS[y]} against {METRIC_WORDS[x]}", 44)))
         _legend_below(fig, ax)
     return fig
 

@@ -73,7 +73,10 @@ def _cases(base, folder: Path) -> dict[str, list[str]]:
     urdf = base.urdf.read_text().replace('name="/j2"', f'name="/j2{long}"')
     (folder / "long.urdf").write_text(urdf)
     (folder / "urdf_config.yaml").write_text(config_text.replace(str(base.urdf), str(folder / "long.urdf")))
-    (folder / "clip.bvh").write_text(base.bvh.read_text().replace("Arm", "Arm" + long))  # no arm it knows
+    # joints are found by structure, not names (logs/rig.py): a chain that is no human body is refused,
+    # listing its joints, one of them named with 100,000 characters
+    chain = Path(__file__).parent / "data" / "world" / "bvh" / "fairmotion_sinusoidal_chain.bvh"
+    (folder / "clip.bvh").write_text(chain.read_text().replace("JOINT child2", "JOINT child2" + long))
     # YAML's plain keys stop at 1,024 characters: a longer one is written as an explicit key (``? KEY``)
     (folder / "examples.yaml").write_text(f"examples:\n  - t: 1.0\n    joints:\n      ? /j1{yaml_long}\n      : 0.1\n")
     (folder / "key_config.yaml").write_text(config_text + f"? {yaml_long}\n: 1\n")

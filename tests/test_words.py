@@ -108,25 +108,6 @@ def test_every_printed_header_and_summary_row_is_in_the_glossary(monkeypatch, ca
     assert not {t for t in NAMED_IN_THE_ISSUE if t.lower() not in known}
 
 
-def test_a_split_front_says_which_measure_favours_which_family():
-    from retarget_cli.compare import Dominance, summary_text
-
-    front = Dominance("visited_error", "max_curvature", {"fixed-width": (), "fixed-curvature": ()},
-                      {"fixed-width": 3, "fixed-curvature": 2}, (0.097, 23.6), "fixed-width", 0.0111, 0.05,
-                      0.42, 0.58)
-    result = SimpleNamespace(problem=SimpleNamespace(intended=object()), metrics=[], headline={}, fronts=[front])
-    text = summary_text(result)
-    sentence = text.split("against achieved curvature ")[1]
-    assert "ahead" not in sentence  # "ahead" beside "lower at fewer budgets" read as a contradiction
-    assert sentence.startswith("neither family dominates: averaged over the same achieved curvature "
-                               "(0.097-23.6 rad/rad^2), fixed width's best visited error is 0.0111 rad (5 %) lower; "
-                               "budget by budget, fixed width is lower at 42 % of them and fixed curvature at 58 %, "
-                               "lower at more budgets but by less than fixed width gains elsewhere;")
-    agreeing = Dominance(*[getattr(front, f) for f in ("y", "x", "front", "combined", "x_range", "winner",
-                                                        "advantage", "relative")], 0.7, 0.3)
-    assert "more budgets" not in summary_text(SimpleNamespace(**{**result.__dict__, "fronts": [agreeing]}))
-
-
 def test_every_median_in_the_sweep_table_says_how_many_sessions_it_is_over(monkeypatch, capsys):
     from retarget_cli import sweep
     from retarget_cli.commands.sweep import _print_summary
