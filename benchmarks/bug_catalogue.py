@@ -54,21 +54,15 @@ def applies(bug: dict, root: Path = ROOT) -> int:
     return path.read_text().count(bug["find"]) if path.exists() else 0
 
 
-def tracked_copy(destination: Path) -> None:
-    """The tracked files of the checkout (as they are in the work tree) under ``destination``."""
-    names = subprocess.run(["git", "ls-files", "-z"], cwd=ROOT, check=True, capture_output=True).stdout
-    for name in names.decode().split("\0"):
-        if not name:
-            continue
-        source = ROOT / name
-        if not source.exists():
-            continue
-        target = destination / name
-        target.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(source, target)
+def tracked_copy(destination: Path, commit: str) -> None:
+    """The tree of ``commit`` under ``destination`` (``git archive``): every bug of a run is planted in
+    the same code, whatever happens to the work tree meanwhile."""
+    destination.mkdir(parents=True)
+    archive = subprocess.run(["git", "archive", "--format=tar", commit], cwd=ROOT, check=True, capture_output=True).stdout
+    subprocess.run(["tar", "-x", "-C", str(destination)], input=archive, check=True)
 
 
-def run_one(bug: dict, timeout_s: float, workers: str) -> dict:
+def run_one(bug: dict, timeout_s: float, workers: str, commit: str) -> dict:
     """Plant ``bug`` in a scratch copy and run the suite there: ``{"id", "verdict", "seconds", "first_failure"}``."""
     scratch = Path(tempfile.mkdtemp(prefix=".bugs-", dir=ROOT.parent))
     try:
@@ -76,11 +70,11 @@ def run_one(bug: dict, timeout_s: float, workers: str) -> dict:
         if shared.exists():
             (scratch / "shared").symlink_to(shared)
         tree = scratch / "repo"
-        tracked_copy(tree)
+        tracked_copy(tree, commit)
         path = tree / bug["file"]
-        text = path.read_text()
-        if text.count(bug["find"]) != 1:
-            return {"id": bug["id"], "verdict": "stale", "seconds": 0.0, "first_failure": ""}
+        text = path.read_text() if path.exists() else ""
+        if not path.exists() or text.count(bug["find"]) != 1:
+            return {"id": bug["id"], "verdict": "stale", "seconds": 0.0, "first_failure": "", "commit": commit}
         path.write_text(text.replace(bug["find"], bug["replace"]))
         env = {**os.environ, "PYTHONPATH": str(tree), "CI": "true"}
         start = time.monotonic()
@@ -91,11 +85,12 @@ def run_one(bug: dict, timeout_s: float, workers: str) -> dict:
                                    "--ignore", "tests/test_readme_numbers.py"],
                                   cwd=tree, env=env, capture_output=True, text=True, timeout=timeout_s)
         except subprocess.TimeoutExpired:
-            return {"id": bug["id"], "verdict": "killed (timeout)", "seconds": timeout_s, "first_failure": "timeout"}
+            return {"id": bug["id"], "verdict": "killed (timeout)", "seconds": timeout_s, "first_failure": "timeout",
+                    "commit": commit}
         seconds = time.monotonic() - start
         failed = [line for line in done.stdout.splitlines() if line.startswith(("FAILED", "ERROR"))]
         verdict = "survived" if done.returncode == 0 else "killed"
-        return {"id": bug["id"], "verdict": verdict, "seconds": round(seconds, 1),
+        return {"id": bug["id"], "verdict": verdict, "seconds": round(seconds, 1), "commit": commit,
                 "first_failure": failed[0][:200] if failed else ("" if done.returncode == 0 else done.stdout[-200:])}
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
@@ -130,7 +125,10 @@ def write_report(results: dict[str, dict]) -> str:
         lo, hi = wilson(killed, run)
         rate = f"{killed}/{run} = {100 * killed / run:.0f} % ({100 * lo:.0f}-{100 * hi:.0f} %)" if run else "-"
         lines.append(f"| {half} | {len(ids)} | {len(got)} | {killed} | {survived} | {stale} | {rate} |")
-    lines += ["", "| bug | half | kind | file | verdict | first failing test |", "|---|---|---|---|---|---|"]
+    commits = sorted({r.get("commit", "?") for r in results.values()})
+    lines += ["", f"Verdicts found at commit(s) {', '.join(f'`{c}`' for c in commits)} (each bug planted in `git archive` "
+              "of the commit the run started at; `?`: before runs recorded it).", ""]
+    lines += ["| bug | half | kind | file | verdict | first failing test |", "|---|---|---|---|---|---|"]
     half_of = {i: h for h in ("trained", "held_back") for i in split[h]}
     for bug_id in sorted(results, key=lambda i: (half_of.get(i, ""), i)):
         r, b = results[bug_id], bugs.get(bug_id, {})
@@ -165,10 +163,12 @@ def main() -> None:
     if args.only:
         wanted &= set(args.only.split(","))
     results = json.loads(RESULTS.read_text()) if RESULTS.exists() else {}
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, check=True, capture_output=True,
+                            text=True).stdout.strip()
     for bug in bugs:
         if bug["id"] not in wanted:
             continue
-        outcome = run_one(bug, args.timeout, args.workers)
+        outcome = run_one(bug, args.timeout, args.workers, commit)
         results[bug["id"]] = outcome
         RESULTS.write_text(json.dumps(results, indent=1, sort_keys=True) + "\n")
         print(f"{outcome['id']}: {outcome['verdict']} ({outcome['seconds']} s) {outcome['first_failure'][:120]}", flush=True)
