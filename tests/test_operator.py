@@ -127,3 +127,21 @@ def test_user_option_chooses_the_operator_and_unknown_users_are_named(tmp_path, 
     with pytest.raises(SystemExit) as exit_info:
         cli.main()
     assert exit_info.value.code == 2
+
+
+def test_a_users_centre_is_the_shoulder_midpoint_else_the_torso_never_the_neck():
+    """The centre judged for "nearest the centre": shoulders' midpoint where both are seen, else the
+    torso (derived by hand: per-axis median of 3 shoulder midpoints and 4 torso points)."""
+    from retarget_cli.logs.operator import user_evidence
+
+    index = {name: SKELETON_JOINTS.index(name) for name in ("left_shoulder", "right_shoulder", "torso", "neck")}
+    positions = np.full((7, len(SKELETON_JOINTS), 3), np.nan)
+    positions[:3, index["left_shoulder"]] = (2.0, 0.2, 1.0)
+    positions[:3, index["right_shoulder"]] = (2.0, -0.2, 1.0)  # midpoint (2, 0, 1)
+    positions[:, index["torso"]] = (2.0, 0.5, 0.8)
+    positions[:, index["neck"]] = (2.0, 0.5, 1.3)
+    times = np.arange(7, dtype=np.int64) * 33_000_000
+    evidence = user_evidence(1, positions, times, readings=7 * 4, example_times_ns=np.zeros(0, np.int64),
+                             tolerance_ns=50_000_000)
+    # x: all 2; y: [0, 0, 0, .5, .5, .5, .5] -> 0.5; z: [1, 1, 1, .8, .8, .8, .8] -> 0.8
+    np.testing.assert_allclose(evidence.centre, [2.0, 0.5, 0.8], atol=1e-12)
