@@ -46,6 +46,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .config import PriorSpec, RobotConfig
+from .errors import RetargetError
 from .session import SKELETON_JOINTS, Examples, Session
 from .skeleton import (
     ELBOW_EXACT,
@@ -313,7 +314,12 @@ def _start_pose(feasible: Feasibility, box: Workspace, body: BodyModel, rng: np.
         hand, swivel = _random_target(box, rng)
         if _reachable(hand, body) and _feasible_angles(feasible, hand[None], np.array([swivel]), None, body) is not None:
             return hand, swivel
-    raise RuntimeError(f"no feasible start pose in {box} for robot {feasible.config.name!r}")
+    # A robot config, not a bug: its prior maps none of a standing operator's reachable poses into its
+    # joint limits (seen with a Panda config, whose J4 is negative only), so there is no session to simulate.
+    raise RetargetError(
+        f"make-sample: robot {feasible.config.name!r}: none of {tries} reachable hand poses of the simulated "
+        f"operator gives arm angles and prior poses within the robot's joint limits; simulated "
+        "sessions need priors that map an operator's natural reach into the limits")
 
 
 def _next_segment(feasible: Feasibility, hand: np.ndarray, swivel: float, previous: np.ndarray | None,

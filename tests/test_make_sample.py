@@ -145,3 +145,18 @@ def test_a_prior_error_that_is_not_known_is_a_one_line_error(tmp_path: Path) -> 
     assert run.returncode == 2 and run.stderr.count("\n") == 1
     assert run.stderr.startswith("error: --prior-error 'quadratic'; valid: constant, local, gain")
     assert not (tmp_path / "out").exists()
+
+
+def test_a_robot_whose_prior_maps_no_reachable_pose_into_its_limits_is_one_line_and_writes_nothing(
+        tmp_path, monkeypatch, capsys):
+    """franka_ros's Panda config (tests/data/world/urdf): no start pose of the simulated operator maps into
+    its limits through its priors. It was a RuntimeError traceback; now a one-line error and no files."""
+    sys.path.insert(0, str(Path(__file__).parent))
+    from cli_run import run_cli
+
+    config = Path(__file__).parent / "data" / "world" / "urdf" / "configs" / "panda.yaml"
+    out = tmp_path / "samples"
+    code, _, err = run_cli(monkeypatch, capsys, "make-sample", out, "--config", config, "--duration", "20")
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert err.startswith("error: make-sample: robot 'panda': none of 500 reachable hand poses") and "Traceback" not in err
+    assert not list(out.glob("*")) if out.exists() else True
