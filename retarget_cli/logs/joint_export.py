@@ -54,15 +54,7 @@ builtin_interfaces/Duration time_from_start
 MSG: builtin_interfaces/Duration
 int32 sec
 uint32 nanosec
-{_SEP}
-MSG: std_msgs/Header
-builtin_interfaces/Time stamp
-string frame_id
-{_SEP}
-MSG: builtin_interfaces/Time
-int32 sec
-uint32 nanosec
-"""
+{schemas.HEADER_DEPS}"""  # the Header and Time definitions, as JointState's (one text in schemas.py)
 
 
 def _stamps(times_ns: np.ndarray) -> tuple[list[int], list[int]]:

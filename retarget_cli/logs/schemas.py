@@ -109,7 +109,7 @@ JOINT_STATES_JSONSCHEMA: bytes = json.dumps(
 
 _SEP = "=" * 80
 
-_HEADER_DEPS = f"""{_SEP}
+HEADER_DEPS = f"""{_SEP}
 MSG: std_msgs/Header
 builtin_interfaces/Time stamp
 string frame_id
@@ -125,7 +125,7 @@ MSG: geometry_msgs/TransformStamped
 std_msgs/Header header
 string child_frame_id
 Transform transform
-{_HEADER_DEPS}{_SEP}
+{HEADER_DEPS}{_SEP}
 MSG: geometry_msgs/Transform
 Vector3 translation
 Quaternion rotation
@@ -147,4 +147,4 @@ string[] name
 float64[] position
 float64[] velocity
 float64[] effort
-{_HEADER_DEPS}"""
+{HEADER_DEPS}"""
