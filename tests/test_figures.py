@@ -211,6 +211,9 @@ def test_study_figure_has_each_conditions_success_and_time_with_its_interval(mon
             assert [round(x) for x in data_line.get_xdata()] == [i for i, _ in expected]
             np.testing.assert_allclose(data_line.get_ydata(), [scale * e["mean"] for _, e in expected])
             for seg, (_, e) in zip(segments.get_segments(), expected):
+                if None in e["ci95"]:  # one success: a mean without an interval, drawn as a bare point
+                    assert seg[0][1] == pytest.approx(seg[1][1]) == pytest.approx(scale * e["mean"])
+                    continue
                 assert [seg[0][1], seg[1][1]] == pytest.approx([scale * v for v in e["ci95"]])
     assert "(%" in success_ax.get_ylabel() and "(s)" in time_ax.get_ylabel()
     lowest = min(e["time_s"]["ci95"][0] for k in doc["kernels"].values() for e in k["conditions"].values()
