@@ -25,10 +25,19 @@ SAMPLE = REPO / "sample_logs" / "herb_unnatural.mcap"
 CHILD = Path(__file__).with_name("signal_child.py")
 
 
+def _default_signals() -> None:
+    """In the child, before it starts: SIGINT and SIGTERM as a terminal gives them. A shell without job
+    control starts background commands with SIGINT ignored (``cmd &`` in a script, nohup'd runners), and
+    the command rightly keeps an inherited SIG_IGN (test_a_signal_ignored_at_start_stays_ignored), so without this
+    the tests would measure how the suite was started rather than the command."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 def _run(when: str, sig: str, *args: str, cwd: Path, new_group: bool = False, timeout: float = 120) -> subprocess.CompletedProcess:
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
     return subprocess.run([sys.executable, str(CHILD), when, sig, *args], cwd=cwd, env=env, capture_output=True,
-                          text=True, timeout=timeout, start_new_session=new_group)
+                          text=True, timeout=timeout, start_new_session=new_group, preexec_fn=_default_signals)
 
 
 def _expect_stopped(result: subprocess.CompletedProcess, sig: str, folder: Path) -> None:
@@ -83,7 +92,7 @@ def test_ctrl_c_on_sweep_stops_driver_and_workers_quietly(tmp_path) -> None:
         [sys.executable, str(CHILD), "group:call:retarget_cli.sweep.run_sweep", "SIGINT", "sweep", str(SAMPLE),
          "--out", str(out / "results.parquet"), "--cache", str(tmp_path / "cache"), "--workers", "1"],
         cwd=tmp_path, env={**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])},
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True, preexec_fn=_default_signals)
     stdout, stderr = child.communicate(timeout=180)
     assert child.returncode == 130, stderr
     assert "Traceback" not in stderr and "KeyboardInterrupt" not in stderr, stderr
