@@ -23,8 +23,12 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from . import interrupts
+from .errors import clipped
 
 T = TypeVar("T")
+
+#: characters of one printed text (a note, a warning) at most; longer ones are cut, saying their length
+MAX_PRINTED_TEXT = 900
 
 
 
@@ -53,6 +57,9 @@ class PageConsole(Console):
 
     def print(self, *objects: Any, **kwargs: Any) -> None:
         interrupts.check()  # a swallowed Ctrl-C stops the command here, not after minutes more work
+        # A note quoting a 100,000-character name from a file took rich over a minute to wrap (fuzz
+        # mutant #1087, `convert` of a BVH): text is bounded here, once for every note and warning.
+        objects = tuple(clipped(o, MAX_PRINTED_TEXT) if isinstance(o, str) else o for o in objects)
         super().print(*objects, **kwargs)
 
 

@@ -89,7 +89,8 @@ def seconds_to_ns(seconds: np.ndarray, limit_ns: int = INT64_MAX) -> tuple[np.nd
     limit_ns]``. Those that do not are returned as 0 and must be treated as out of range by the
     caller (skipped or refused); they are never cast."""
     s = np.asarray(seconds, dtype=np.float64)
-    fits = np.isfinite(s) & (np.abs(s) * 1e9 <= float(limit_ns) * (1 - 1e-15))
+    # compared in seconds: |s| * 1e9 would overflow to inf (a RuntimeWarning) for s near 1e308
+    fits = np.isfinite(s) & (np.abs(s) <= float(limit_ns) * 1e-9 * (1 - 1e-15))
     ns = np.zeros(s.shape, dtype=np.int64)
     ns[fits] = np.round(s[fits] * 1e9).astype(np.int64)
     return ns, fits

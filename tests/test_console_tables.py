@@ -134,3 +134,30 @@ def test_a_long_table_prints_exactly_what_rich_prints(capsys, monkeypatch) -> No
         slow = capsys.readouterr().out
         monkeypatch.setattr(console, "_FAST_ROWS", 200)
         assert fast == slow and fast.count("\n") > 250
+
+
+def test_a_printed_note_quoting_a_100000_character_name_is_bounded(tmp_path, monkeypatch, capsys):
+    """Fuzz mutant #1087: `convert` of a BVH whose joint is named with 100,000 characters read fine (joints
+    are found by structure) and then spent over a minute in rich wrapping the note that quotes the name.
+    Every printed text is now cut to console.MAX_PRINTED_TEXT characters, saying its length."""
+    import sys
+    from pathlib import Path
+
+    from retarget_cli import console
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from cli_run import run_cli
+
+    long = "N" * 100_000
+    clip = Path(__file__).parent / "data" / "world" / "bvh" / "cmu_01_01_cgspeed.bvh"
+    renamed = tmp_path / "long.bvh"
+    renamed.write_text(clip.read_text().replace("JOINT LeftForeArm", f"JOINT LeftForeArm{long}"))
+    monkeypatch.setenv("COLUMNS", "200")
+    code, out, err = run_cli(monkeypatch, capsys, "convert", renamed, "--out", tmp_path / "out.mcap")
+    assert code == 0, err[-300:]
+    assert (tmp_path / "out.mcap").is_file()
+    longest = max(len(line) for line in (out + err).splitlines())
+    assert longest <= console.MAX_PRINTED_TEXT + 40, longest  # the cut text and its "... (N characters)"
+    console.stdout.print("x" * 5000)
+    printed = capsys.readouterr().out
+    assert "... (5000 characters)" in printed and len(printed.replace("\n", "")) < 1000

@@ -672,10 +672,12 @@ class _JointStream:
         return tuple(names), values
 
     def refuse_infinite(self, values: np.ndarray) -> None:
-        """One-line error naming the first message with an infinite position (the intended stream)."""
-        infinite = np.flatnonzero(np.isinf(values).any(axis=1))  # once for all messages, not per message
-        if infinite.size:
-            raise RetargetError(f"{self.where} message {int(infinite[0])}: a joint position is infinite")
+        """One-line error naming the first message with an infinite position, or one beyond
+        ``numbers.MAX_ANGLE_RAD`` (the intended stream: a 1.7e308 there overflowed the audit's norms)."""
+        bad = np.flatnonzero(angles_out_of_range(values).any(axis=1))  # once for all messages, not per message
+        if bad.size:
+            raise RetargetError(f"{self.where} message {int(bad[0])}: a joint position is infinite or beyond "
+                                f"{MAX_ANGLE_RAD:g} rad")
 
 
 def _frame_names(stream: _SkeletonStream) -> str:
