@@ -216,6 +216,34 @@ def test_rows_hold_the_metrics_measured_independently(corpus, scheduler, tmp_pat
     assert rows["prior"]["prior"] == "unnatural" and rows["prior"]["robot"] == "herb_unnatural"
     assert rows["fixed-curvature c=2"]["curvature"] == 2.0 and rows["fixed-curvature c=2"]["examples"] == len(frames)
     assert rows["fixed-curvature c=2"]["visited_error"] < rows["prior"]["visited_error"]
+    # The learned method's number, by an independent NORMA written here (CONVENTIONS section 1): residual,
+    # decay, append a = eta*r with one width per example w = c/||a||_2 (the config's kernel mode is
+    # "vector"; a settings slip that reads it as per-joint moves this number), widths capped at max_width,
+    # then f = prior + o clamped to the limits on the visited frames.
+    kernel = config.kernel
+    assert kernel.per_joint == "vector"
+    eta, lam, cap = kernel.learning_rate, kernel.regularization, kernel.max_width
+    order = np.argsort(session.examples.times_ns, kind="stable")
+    centres, coefficients, widths = [], [], []
+
+    def offset(x: np.ndarray) -> np.ndarray:
+        if not centres:
+            return np.zeros((x.shape[0], targets.shape[1]))
+        d2 = ((x[:, None, :] - np.array(centres)[None]) ** 2).sum(axis=2)
+        return np.exp(-0.5 * d2 * np.array(widths)[None]) @ np.array(coefficients)
+
+    for k in order:
+        x = X[frames[k]][None]
+        residual = targets[k] - (x @ spec.matrix.T + spec.bias)[0] - offset(x)[0]
+        coefficients = [(1.0 - eta * lam) * a for a in coefficients]
+        a = eta * residual
+        centres.append(x[0])
+        coefficients.append(a)
+        widths.append(min(2.0 / np.linalg.norm(a), cap))
+    limits = joint_limits(config)
+    learned = np.clip(prior_q + offset(np.where(np.isfinite(X), X, 0.0)), limits[:, 0], limits[:, 1])
+    learned[~np.isfinite(X).all(axis=1)] = np.nan
+    assert rows["fixed-curvature c=2"]["visited_error"] == pytest.approx(visited(learned), rel=1e-6)
 
 
 def test_bad_corpus_and_grid_are_one_line_errors(corpus, tmp_path, capsys):
