@@ -216,9 +216,10 @@ def test_study_figure_has_each_conditions_success_and_time_with_its_interval(mon
                     continue
                 assert [seg[0][1], seg[1][1]] == pytest.approx([scale * v for v in e["ci95"]])
     assert "(%" in success_ax.get_ylabel() and "(s)" in time_ax.get_ylabel()
-    lowest = min(e["time_s"]["ci95"][0] for k in doc["kernels"].values() for e in k["conditions"].values()
-                 if e["time_s"]["ci95"][0] is not None)
-    assert time_ax.get_ylim()[0] <= lowest  # an interval below 0 s is drawn whole, not cut
+    lows = [e["time_s"]["ci95"][0] for k in doc["kernels"].values() for e in k["conditions"].values()
+            if e["time_s"]["ci95"][0] is not None]
+    if lows:  # (a study where no condition has two successes has no time interval at all)
+        assert time_ax.get_ylim()[0] <= min(lows)  # an interval below 0 s is drawn whole, not cut
 
 
 # ----------------------------------------------------------------------------- sweep
