@@ -27,8 +27,9 @@ from .errors import clipped
 
 T = TypeVar("T")
 
-#: characters of one printed text (a note, a warning) at most; longer ones are cut, saying their length
-MAX_PRINTED_TEXT = 900
+#: characters of one printed text (a note, a warning, a summary) at most; longer ones are cut, saying their
+#: length. Summaries run to a few thousand characters; a name quoted from a file can be 100,000.
+MAX_PRINTED_TEXT = 5_000
 
 
 

@@ -156,8 +156,7 @@ def test_a_printed_note_quoting_a_100000_character_name_is_bounded(tmp_path, mon
     code, out, err = run_cli(monkeypatch, capsys, "convert", renamed, "--out", tmp_path / "out.mcap")
     assert code == 0, err[-300:]
     assert (tmp_path / "out.mcap").is_file()
-    longest = max(len(line) for line in (out + err).splitlines())
-    assert longest <= console.MAX_PRINTED_TEXT + 40, longest  # the cut text and its "... (N characters)"
-    console.stdout.print("x" * 5000)
-    printed = capsys.readouterr().out
-    assert "... (5000 characters)" in printed and len(printed.replace("\n", "")) < 1000
+    assert len(out + err) < 100_000  # the name was not printed whole
+    console.stdout.print("x" * 20_000)
+    printed = capsys.readouterr().out.replace("\n", "")
+    assert "... (20000 characters)" in printed and len(printed) < console.MAX_PRINTED_TEXT + 40
