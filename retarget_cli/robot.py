@@ -309,7 +309,7 @@ def _check_arm_on_chain(config: RobotConfig, chain: list[str], kinds: dict[str, 
     order = [n for n in chain if n in config.arm_joints]
     if order != list(config.arm_joints):
         raise RetargetError(
-            f"{config.path}: 'arm_joints' must list the chain's joints base to tip: {_listed(order)}"
+            f"{config.path}: 'arm_joints' must list the chain's joints base to tip: {listed(order, total=400)}"
         )
 
 
@@ -432,11 +432,6 @@ def _limit_pair(kind: str, bounds: tuple[object, object] | None, where: str) -> 
     if np.isnan(lower) or np.isnan(upper) or lower > upper:
         raise RetargetError(f"{where}: <limit> lower {lower:g} must not exceed upper {upper:g}")
     return (lower, upper)
-
-
-def _listed(names) -> str:
-    """Names for an error line, joined and bounded (a URDF may hold hundreds of links)."""
-    return clipped(", ".join(str(n) for n in names), 400)
 
 
 def _unknown(kind: str, name: str, valid: list[str], config: RobotConfig) -> RetargetError:
